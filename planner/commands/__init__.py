@@ -1,0 +1,1 @@
+"""Subcommands of ``vantage``: one module each (see ``planner.cli``)."""
