@@ -114,6 +114,12 @@ class Params(BaseModel):
     frontier_min_cluster_size: int = Field(
         13, ge=1, le=10000, description="th_n: clusters with at most this many cells are ignored (III-A)."
     )
+    frontier_snap_distance_m: float = Field(
+        1.0,
+        ge=0.0,
+        le=10.0,
+        description="A frontier's target is the nearest reachable traversable cell within this of its centroid (III-A; the paper does not say).",
+    )
 
     # --- integration and re-planning (Sec. III-B) ------------------------------------------------
     replan_free_area_m2: float = Field(
