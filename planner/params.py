@@ -26,51 +26,87 @@ class Params(BaseModel):
 
     # --- maps -----------------------------------------------------------------------------------
     grid_resolution_m: float = Field(
-        0.05, ge=0.02, le=0.5, description="Cell size of the ground-truth and the robot's occupancy grids."
+        0.05,
+        ge=0.02,
+        le=0.5,
+        description="Cell size of the ground-truth and the robot's occupancy grids.",
     )
     map_occupied_probability: float = Field(
-        0.65, gt=0.5, lt=1.0, description="A cell whose occupancy probability exceeds this is occupied (II-A)."
+        0.65,
+        gt=0.5,
+        lt=1.0,
+        description="A cell whose occupancy probability exceeds this is occupied (II-A).",
     )
     map_free_probability: float = Field(
-        0.35, gt=0.0, lt=0.5, description="A cell whose occupancy probability is below this is free (II-A)."
+        0.35,
+        gt=0.0,
+        lt=0.5,
+        description="A cell whose occupancy probability is below this is free (II-A).",
     )
     lidar_logodds_hit: float = Field(
         0.85, gt=0.0, le=5.0, description="Log-odds added to the cell a LIDAR beam ends in."
     )
     lidar_logodds_miss: float = Field(
-        0.4, gt=0.0, le=5.0, description="Log-odds subtracted from each cell a LIDAR beam passes through."
+        0.4,
+        gt=0.0,
+        le=5.0,
+        description="Log-odds subtracted from each cell a LIDAR beam passes through.",
     )
     map_logodds_clamp: float = Field(
-        5.0, ge=1.0, le=20.0, description="Log-odds are clamped to +/- this so the map can still change."
+        5.0,
+        ge=1.0,
+        le=20.0,
+        description="Log-odds are clamped to +/- this so the map can still change.",
     )
 
     # --- LIDAR (two 2D scanners giving 360 degrees, Sec. I / Fig. 1) ------------------------------
     lidar_max_range_m: float = Field(10.0, ge=1.0, le=60.0, description="Maximum LIDAR range.")
     lidar_angular_resolution_deg: float = Field(
-        0.5, ge=0.1, le=5.0, description="Angle between successive LIDAR beams over the full 360 degrees."
+        0.5,
+        ge=0.1,
+        le=5.0,
+        description="Angle between successive LIDAR beams over the full 360 degrees.",
     )
     lidar_height_m: float = Field(
-        0.3, ge=0.05, le=2.0, description="Height of the LIDAR scan plane; the ground truth grid is cut here."
+        0.3,
+        ge=0.05,
+        le=2.0,
+        description="Height of the LIDAR scan plane; the ground truth grid is cut here.",
     )
     lidar_scan_spacing_m: float = Field(
-        0.25, ge=0.05, le=5.0, description="The robot takes a LIDAR scan every this far while driving."
+        0.25,
+        ge=0.05,
+        le=5.0,
+        description="The robot takes a LIDAR scan every this far while driving.",
     )
 
     # --- RGB-D camera (the paper's Kinect, Sec. II-C-2) -----------------------------------------
     camera_width_px: int = Field(640, ge=8, le=1920, description="RGB-D image width.")
     camera_height_px: int = Field(480, ge=6, le=1080, description="RGB-D image height.")
-    camera_hfov_deg: float = Field(57.0, gt=5.0, lt=180.0, description="Horizontal field of view (II-C-2).")
+    camera_hfov_deg: float = Field(
+        57.0, gt=5.0, lt=180.0, description="Horizontal field of view (II-C-2)."
+    )
     camera_vfov_deg: float = Field(43.0, gt=5.0, lt=180.0, description="Vertical field of view.")
-    depth_min_range_m: float = Field(0.5, ge=0.0, le=10.0, description="Nearest valid depth (II-C-2).")
-    depth_max_range_m: float = Field(8.0, gt=0.1, le=30.0, description="Farthest valid depth (II-C-2).")
+    depth_min_range_m: float = Field(
+        0.5, ge=0.0, le=10.0, description="Nearest valid depth (II-C-2)."
+    )
+    depth_max_range_m: float = Field(
+        8.0, gt=0.1, le=30.0, description="Farthest valid depth (II-C-2)."
+    )
     camera_mount_height_m: float = Field(
         1.1, ge=0.1, le=3.0, description="Height of the camera's optical centre above the floor."
     )
     camera_tilt_deg: float = Field(
-        -15.0, ge=-90.0, le=90.0, description="Camera pitch; negative looks down onto desk and shelf tops."
+        -15.0,
+        ge=-90.0,
+        le=90.0,
+        description="Camera pitch; negative looks down onto desk and shelf tops.",
     )
     camera_pan_positions: int = Field(
-        7, ge=1, le=36, description="Images per observation, at evenly spaced pan angles over 360 deg (II-C-2, III-C)."
+        7,
+        ge=1,
+        le=36,
+        description="Images per observation, at evenly spaced pan angles over 360 deg (II-C-2, III-C).",
     )
     camera_time_per_image_s: float = Field(
         2.0, ge=0.0, le=60.0, description="Time to pan to and take one RGB-D image."
@@ -81,38 +117,67 @@ class Params(BaseModel):
 
     # --- robot (Pioneer 3-DX, Fig. 1) ------------------------------------------------------------
     robot_radius_m: float = Field(
-        0.25, ge=0.05, le=1.0, description="Robot radius; paths keep this clear of occupied and unknown cells (III-B)."
+        0.25,
+        ge=0.05,
+        le=1.0,
+        description="Robot radius; paths keep this clear of occupied and unknown cells (III-B).",
     )
     robot_linear_speed_mps: float = Field(0.3, gt=0.0, le=3.0, description="Driving speed.")
-    robot_turn_rate_deg_s: float = Field(45.0, gt=0.0, le=720.0, description="Turning rate in place.")
+    robot_turn_rate_deg_s: float = Field(
+        45.0, gt=0.0, le=720.0, description="Turning rate in place."
+    )
 
     # --- informative region and viewpoints (Sec. II-B, II-C) -------------------------------------
     informative_distance_m: float = Field(
-        1.0, gt=0.0, le=5.0, description="Free cells within this distance of the room boundary are informative (II-B)."
+        1.0,
+        gt=0.0,
+        le=5.0,
+        description="Free cells within this distance of the room boundary are informative (II-B).",
     )
     coverage_threshold: float = Field(
-        0.95, gt=0.0, le=1.0, description="th_c: share of the informative region the viewpoints must cover (II-C-1)."
+        0.95,
+        gt=0.0,
+        le=1.0,
+        description="th_c: share of the informative region the viewpoints must cover (II-C-1).",
     )
     max_incidence_deg: float = Field(
-        80.0, gt=0.0, le=90.0, description="Largest angle between a cell's surface normal and the viewing ray (II-C-2)."
+        80.0,
+        gt=0.0,
+        le=90.0,
+        description="Largest angle between a cell's surface normal and the viewing ray (II-C-2).",
     )
     junction_max_rounds: int = Field(
-        5, ge=1, le=50, description="Rounds of skeletonisation on the uncovered free space before giving up (II-C-1)."
+        5,
+        ge=1,
+        le=50,
+        description="Rounds of skeletonisation on the uncovered free space before giving up (II-C-1).",
     )
     set_cover_solver: Literal["greedy", "ilp"] = Field(
-        "greedy", description="Set cover solver inside GHEC: the paper's greedy, or the exact integer program (II-C-3)."
+        "greedy",
+        description="Set cover solver inside GHEC: the paper's greedy, or the exact integer program (II-C-3).",
     )
     ghec_hausdorff_tolerance_m: float = Field(
-        0.25, gt=0.0, le=10.0, description="GHEC stops when successive solutions are closer than this (Hausdorff, II-C-3)."
+        0.25,
+        gt=0.0,
+        le=10.0,
+        description="GHEC stops when successive solutions are closer than this (Hausdorff, II-C-3).",
     )
-    ghec_max_iterations: int = Field(10, ge=1, le=100, description="Cap on GHEC iterations (II-C-3).")
+    ghec_max_iterations: int = Field(
+        10, ge=1, le=100, description="Cap on GHEC iterations (II-C-3)."
+    )
 
     # --- exploration (Sec. III-A) ---------------------------------------------------------------
     frontier_cluster_distance_m: float = Field(
-        0.25, gt=0.0, le=5.0, description="th_d: frontier cells closer than this join one cluster (III-A)."
+        0.25,
+        gt=0.0,
+        le=5.0,
+        description="th_d: frontier cells closer than this join one cluster (III-A).",
     )
     frontier_min_cluster_size: int = Field(
-        13, ge=1, le=10000, description="th_n: clusters with at most this many cells are ignored (III-A)."
+        13,
+        ge=1,
+        le=10000,
+        description="th_n: clusters with at most this many cells are ignored (III-A).",
     )
     frontier_snap_distance_m: float = Field(
         1.0,
@@ -121,12 +186,38 @@ class Params(BaseModel):
         description="A frontier's target is the nearest reachable traversable cell within this of its centroid (III-A; the paper does not say).",
     )
 
+    frontier_snap_distance_m: float = Field(
+        1.0,
+        ge=0.0,
+        le=5.0,
+        description="A cluster's centroid is snapped to the nearest reachable traversable cell within this (III-A).",
+    )
+    exploration_recheck_distance_m: float = Field(
+        1.0,
+        gt=0.0,
+        le=20.0,
+        description="While driving to V_e the robot re-checks the frontiers every this many metres (III-A).",
+    )
+
     # --- integration and re-planning (Sec. III-B) ------------------------------------------------
     replan_free_area_m2: float = Field(
-        100.0, gt=0.0, le=10000.0, description="th_f: regenerate viewpoints when known free area grew this much (III-B)."
+        100.0,
+        gt=0.0,
+        le=10000.0,
+        description="th_f: regenerate viewpoints when known free area grew this much (III-B).",
     )
     replan_target_shift_m: float = Field(
-        5.0, gt=0.0, le=100.0, description="th_t: re-route when the exploration target moved farther than this (III-B)."
+        5.0,
+        gt=0.0,
+        le=100.0,
+        description="th_t: re-route when the exploration target moved farther than this (III-B).",
+    )
+
+    observation_min_new_cells: int = Field(
+        20,
+        ge=0,
+        le=100000,
+        description="A planned viewpoint that would now see fewer unobserved informative cells is dropped (III-B).",
     )
 
     # --- mission ending (Sec. IV) -----------------------------------------------------------------
@@ -134,7 +225,10 @@ class Params(BaseModel):
         7200.0, gt=0.0, le=1e6, description="Simulated-time cap; a mission past it ends 'timeout'."
     )
     stuck_time_s: float = Field(
-        900.0, gt=0.0, le=1e6, description="A mission that makes no progress for this simulated time ends 'stuck'."
+        900.0,
+        gt=0.0,
+        le=1e6,
+        description="A mission that makes no progress for this simulated time ends 'stuck'.",
     )
 
     def with_updates(self, updates: dict[str, Any]) -> Params:
@@ -142,7 +236,9 @@ class Params(BaseModel):
         unknown = sorted(set(updates) - set(type(self).model_fields))
         if unknown:
             raise ParamError(
-                unknown[0], updates[unknown[0]], f"unknown parameter; known: {', '.join(sorted(type(self).model_fields))}"
+                unknown[0],
+                updates[unknown[0]],
+                f"unknown parameter; known: {', '.join(sorted(type(self).model_fields))}",
             )
         merged = {**self.model_dump(), **updates}
         return validate_params(merged)
@@ -166,7 +262,9 @@ def validate_params(values: dict[str, Any]) -> Params:
         raise ParamError(name, err.get("input"), _allowed(name, err["msg"])) from None
     if params.depth_min_range_m >= params.depth_max_range_m:
         raise ParamError(
-            "depth_min_range_m", params.depth_min_range_m, f"must be below depth_max_range_m ({params.depth_max_range_m})"
+            "depth_min_range_m",
+            params.depth_min_range_m,
+            f"must be below depth_max_range_m ({params.depth_max_range_m})",
         )
     return params
 
@@ -208,7 +306,9 @@ def parse_param_assignment(text: str) -> tuple[str, Any]:
     name, _, raw = text.partition("=")
     name = name.strip()
     if name not in Params.model_fields:
-        raise ParamError(name, raw, f"unknown parameter; known: {', '.join(sorted(Params.model_fields))}")
+        raise ParamError(
+            name, raw, f"unknown parameter; known: {', '.join(sorted(Params.model_fields))}"
+        )
     return name, raw.strip()
 
 

@@ -1,0 +1,145 @@
+"""The paper's experiment (Sec. IV, Table I): both strategies on one world, over several seeds.
+
+``compare_strategies`` runs Strategy 1 (integrated) and Strategy 2 (separate) headless for each seed and
+tabulates what Table I reports (visited observation viewpoints, total time, travelled distance) as mean
+and standard deviation over seeds, the ratio integrated / separate for time and distance, and, for the
+paper's own environments ``env_a`` and ``env_b``, the paper's figures beside ours.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from planner.params import Params
+from planner.sim.world import World
+
+STRATEGIES = ("integrated", "separate")
+
+#: Table I of the paper: (viewpoints, total time s, travelled distance m) per strategy.
+PAPER_TABLE_I: dict[str, dict[str, tuple[int, float, float]]] = {
+    "env_a": {"integrated": (6, 654.1, 44.54), "separate": (6, 885.91, 78.66)},
+    "env_b": {"integrated": (4, 323.98, 32.97), "separate": (4, 510.39, 60.99)},
+}
+
+ROWS = (
+    ("observation_viewpoints_visited", "Number of the visited observation viewpoints", ""),
+    ("total_time_s", "Total time", " s"),
+    ("travelled_distance_m", "Travelled distance", " m"),
+)
+
+
+@dataclass(frozen=True)
+class Stat:
+    mean: float
+    std: float
+    n: int
+
+    @classmethod
+    def of(cls, values: list[float]) -> Stat:
+        return cls(
+            statistics.fmean(values), statistics.pstdev(values) if len(values) > 1 else 0.0, len(values)
+        )
+
+
+@dataclass(frozen=True)
+class ComparisonTable:
+    """Table I for one world. ``runs[strategy]`` holds each seed's metrics dict (metrics.json content)."""
+
+    world: str
+    seeds: tuple[int, ...]
+    runs: dict[str, list[dict]] = field(default_factory=dict)
+
+    def stat(self, strategy: str, key: str) -> Stat:
+        return Stat.of([float(r[key]) for r in self.runs[strategy]])
+
+    def ratio(self, key: str) -> float:
+        sep = self.stat("separate", key).mean
+        return self.stat("integrated", key).mean / sep if sep > 0 else float("nan")
+
+    def to_dict(self) -> dict:
+        rows = {}
+        for key, _, _ in ROWS:
+            rows[key] = {
+                s: {"mean": self.stat(s, key).mean, "std": self.stat(s, key).std} for s in STRATEGIES
+            }
+        out = {
+            "world": self.world,
+            "seeds": list(self.seeds),
+            "rows": rows,
+            "ratio_integrated_over_separate": {
+                "total_time_s": self.ratio("total_time_s"),
+                "travelled_distance_m": self.ratio("travelled_distance_m"),
+            },
+            "status": {s: [r["status"] for r in self.runs[s]] for s in STRATEGIES},
+            "informative_coverage": {
+                s: [r["informative_coverage"] for r in self.runs[s]] for s in STRATEGIES
+            },
+            "runs": self.runs,
+        }
+        paper = PAPER_TABLE_I.get(self.world)
+        if paper:
+            out["paper"] = {
+                s: dict(zip([k for k, _, _ in ROWS], paper[s], strict=True)) for s in STRATEGIES
+            }
+            out["paper_ratio_integrated_over_separate"] = {
+                "total_time_s": paper["integrated"][1] / paper["separate"][1],
+                "travelled_distance_m": paper["integrated"][2] / paper["separate"][2],
+            }
+        return out
+
+    def to_markdown(self) -> str:
+        paper = PAPER_TABLE_I.get(self.world)
+        head = "| | Strategy 1 (integrated) | Strategy 2 (separate) | ratio 1/2 |"
+        sep = "| --- | --- | --- | --- |"
+        if paper:
+            head = head[:-1] + " paper S1 | paper S2 | paper ratio |"
+            sep += " --- | --- | --- |"
+        lines = [
+            f"Table I on `{self.world}`, seeds {', '.join(map(str, self.seeds))} (mean ± std)",
+            "",
+            head,
+            sep,
+        ]
+        for i, (key, label, unit) in enumerate(ROWS):
+            a, b = self.stat("integrated", key), self.stat("separate", key)
+            digits = 1 if i else 1
+            ratio = "" if i == 0 else f"{self.ratio(key):.2f}"
+            row = f"| {label} | {a.mean:.{digits}f} ± {a.std:.{digits}f}{unit} | {b.mean:.{digits}f} ± {b.std:.{digits}f}{unit} | {ratio} |"
+            if paper:
+                pa, pb = paper["integrated"][i], paper["separate"][i]
+                pratio = "" if i == 0 else f"{pa / pb:.2f}"
+                row += f" {pa}{unit} | {pb}{unit} | {pratio} |"
+            lines.append(row)
+        status = {s: sorted({r["status"] for r in self.runs[s]}) for s in STRATEGIES}
+        cov = {s: min(r["informative_coverage"] for r in self.runs[s]) for s in STRATEGIES}
+        lines += [
+            "",
+            f"Status: integrated {', '.join(status['integrated'])}; separate {', '.join(status['separate'])}. "
+            f"Lowest informative coverage: integrated {cov['integrated']:.3f}, separate {cov['separate']:.3f}.",
+        ]
+        return "\n".join(lines) + "\n"
+
+
+def compare_strategies(
+    world: World,
+    params: Params,
+    seeds: list[int],
+    progress: Callable[[str, int, dict], None] | None = None,
+) -> ComparisonTable:
+    """Run both strategies for every seed (sequentially, headless) and tabulate Table I."""
+    from planner.mission.artifacts import metrics_dict
+    from planner.mission.session import Session
+
+    runs: dict[str, list[dict]] = {s: [] for s in STRATEGIES}
+    for seed in seeds:
+        for strategy in STRATEGIES:
+            session = Session()
+            session.reset(world, params, seed, strategy)
+            session.run()
+            metrics = metrics_dict(session)
+            runs[strategy].append(metrics)
+            if progress is not None:
+                progress(strategy, seed, metrics)
+    return ComparisonTable(world=world.name, seeds=tuple(seeds), runs=runs)
