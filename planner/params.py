@@ -186,12 +186,6 @@ class Params(BaseModel):
         description="A frontier's target is the nearest reachable traversable cell within this of its centroid (III-A; the paper does not say).",
     )
 
-    frontier_snap_distance_m: float = Field(
-        1.0,
-        ge=0.0,
-        le=5.0,
-        description="A cluster's centroid is snapped to the nearest reachable traversable cell within this (III-A).",
-    )
     exploration_recheck_distance_m: float = Field(
         1.0,
         gt=0.0,
