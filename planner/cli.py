@@ -2,7 +2,8 @@
 
 Each subcommand is a module in ``planner.commands`` exposing ``NAME``, ``HELP``,
 ``add_arguments(parser)`` and ``run(args) -> int``; they are discovered, so adding a command means
-adding one file. Any :class:`planner.errors.VantageError` (bad file, bad parameter, bad start pose)
+adding one file
+(modules whose name starts with ``_`` are shared helpers). Any :class:`planner.errors.VantageError` (bad file, bad parameter, bad start pose)
 becomes one line on stderr and exit code 2, never a traceback.
 """
 
@@ -29,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for info in sorted(pkgutil.iter_modules(planner.commands.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue  # shared helpers, not commands
         module = importlib.import_module(f"planner.commands.{info.name}")
         cmd = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
         module.add_arguments(cmd)
