@@ -39,7 +39,7 @@ Fast algorithm (per viewpoint, on the window of radius ``max_range`` around it):
 * Targets = window cells that are informative, in range and field of view, and pass the incidence test.
   Blockers = non-free cells 8-adjacent to a free cell (a segment leaving free space must first touch
   such a cell, so the others never decide anything).
-* An angular z-buffer over ``angle_bins`` bearing bins gives, per bin, a lower bound ``lo`` on the
+* An angular z-buffer over ``ANGLE_BINS`` bearing bins gives, per bin, a lower bound ``lo`` on the
   distance of the first blocker any ray in the bin can meet (min nearest-distance of blockers whose
   interval overlaps the bin) and an upper bound ``hi`` (min farthest-distance of blockers whose interval
   covers the whole bin). A target at distance ``r`` with ``r < lo + 0.5`` is visible (a blocker meeting
@@ -47,8 +47,12 @@ Fast algorithm (per viewpoint, on the window of radius ``max_range`` around it):
 * The few targets in between (shadow edges, oblique walls) are decided exactly: each is tested against
   the blockers of its bin with an integer segment-square intersection test.
 
-This is the "polar" idea of a warp into (angle x radius) space, but with bounds instead of sampling,
-so no ray leaks through a one-cell wall and no cell is lost to interpolation.
+This is the idea of a polar warp into (angle x radius) space (e.g. ``cv2.warpPolar`` and a running
+"still visible" scan along the radius), but with bounds instead of samples: a sampled warp can only
+approximate the rule (rays leak through one-cell walls or lose cells at shadow edges), whereas the
+bounds decide ~99.5 % of the targets exactly and leave ~50-100 per viewpoint for the exact test.
+Measured on ``env_a`` (``vantage bench --only coverage``): about 1 ms per viewpoint on 400 x 400
+cells, some 700 times faster than the reference, Jaccard index 1.0.
 """
 
 from __future__ import annotations
@@ -62,9 +66,9 @@ from planner.core.informative import InformativeRegion
 from planner.grid import Cell, OccupancyGrid
 from planner.params import Params
 
-#: Bearing bins of the angular z-buffer. More bins tighten the bounds (fewer exact tests) but make the
-#: per-blocker interval expansion longer; 2048 bins (0.18 deg, 0.5 cell at 8 m) measured fastest on
-#: the 400 x 400 benchmark map.
+#: Bearing bins of the angular z-buffer (a power of two). More bins tighten the bounds (fewer exact
+#: tests) but lengthen the per-blocker interval expansion; 1024-4096 measured alike on the 400 x 400
+#: benchmark map, 512 was 50 % slower. 2048 bins are 0.18 deg, half a cell at 8 m.
 ANGLE_BINS = 2048
 
 #: Range and field-of-view limits that fall exactly on a cell centre (0.1 m * 19 cells vs 1.9 m, a
@@ -164,8 +168,10 @@ def viewpoint_cell(grid: OccupancyGrid, viewpoint_xy_m: np.ndarray) -> tuple[int
 class CoverageModel:
     """The coverage of viewpoints on one map and informative region (Sec. II-C-2), fast and exact.
 
-    Build once per map (the tables cost a few tens of milliseconds), then query many viewpoints.
-    The model keeps references to the region's arrays; it does not copy the grid.
+    Build once per map and region (the tables cost some 60 ms for the paper's sensor at 0.05 m), then
+    query many viewpoints. The model copies what it needs into padded layers (about 16 MB for a
+    400 x 400 grid), so later changes to the grid's or region's arrays do not affect it; it is
+    read-only after construction.
     """
 
     def __init__(self, grid: OccupancyGrid, region: InformativeRegion, sensor: SensorModel) -> None:
@@ -251,8 +257,8 @@ class CoverageModel:
         nearest_y = np.clip(0.0, dy - 0.5, dy + 0.5)
         self._bmin = np.hypot(nearest_x, nearest_y).ravel()
         self._bmax = np.sqrt(np.max(cx * cx + cy * cy, axis=-1)).ravel()
-        # Bin ranges as (first - position of the range in an expansion) is viewpoint-dependent, so
-        # store first bins; counts are small ints.
+        # Overlapped bins (interval widened by the slack) and fully covered bins (narrowed), stored
+        # as first bin and count so a viewpoint expands them for its blockers only.
         first = np.floor((lo_angle - _ANGLE_SLACK_RAD) / bin_width).astype(np.int64)
         last = np.floor((hi_angle + _ANGLE_SLACK_RAD) / bin_width).astype(np.int64)
         self._ov_first = np.mod(first, nbins).ravel()

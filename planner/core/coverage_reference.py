@@ -13,7 +13,7 @@ The supercover is walked along the major axis: after mirroring so the target off
 closed interval ``[m - 1/2, m + 1/2]`` meets that range are ``ceil(y_lo - 1/2) .. floor(y_hi + 1/2)``,
 computed with integer floor division, so the listing is exact.
 
-This is a per-cell Python loop (seconds per viewpoint on a large map): it is the truth for tests and the
+This is a per-cell Python loop (about a second per viewpoint on a 400 x 400 map): it is the truth for tests and the
 yardstick in ``planner.bench.coverage``, never used by the planner.
 """
 
