@@ -1,8 +1,9 @@
 """Route and path-distance figures (paper Sec. III-B): tour quality against the exact optimum, speeds.
 
 - ``tour_over_optimal``: mean ratio of :func:`plan_route`'s open-path length (default call, no rng) to
-  Held-Karp's exact optimum, on a fixed seeded set of n = 12 instances: half Euclidean (points in a
-  20 m square), half grid-path metrics (path lengths on a random cluttered 8 x 8 m map).
+  Held-Karp's exact optimum, on a fixed seeded set of 100 instances (20 with ``quick``) with n = 12
+  targets: half Euclidean (points in a 20 m square), half grid-path metrics (path lengths on a random
+  cluttered 8 x 8 m map).
   ``tour_worst_over_optimal`` is the worst instance, ``tour_nn_over_optimal`` the nearest-neighbour
   start alone (what the local search improves on), ``tour_rng_over_optimal`` the same with an rng and
   8 random restarts.
