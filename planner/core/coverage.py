@@ -174,7 +174,20 @@ class CoverageModel:
     read-only after construction.
     """
 
-    def __init__(self, grid: OccupancyGrid, region: InformativeRegion, sensor: SensorModel) -> None:
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        region: InformativeRegion,
+        sensor: SensorModel,
+        *,
+        angle_bins: int = ANGLE_BINS,
+    ) -> None:
+        """Tables for ``grid`` (the robot's map), ``region`` (on the same grid) and ``sensor``.
+
+        ``angle_bins`` (a power of two >= 4) only tunes speed: the results are exact for any value.
+        """
+        if angle_bins < 4 or angle_bins & (angle_bins - 1) or angle_bins > 2**15:
+            raise ValueError(f"angle_bins must be a power of two in [4, 32768], got {angle_bins}")
         shape = grid.spec.shape
         if region.mask.shape != shape or region.normals_xy.shape != (*shape, 2):
             raise ValueError(
@@ -238,7 +251,7 @@ class CoverageModel:
         self._to_grid = (dy + half) * cols + (dx + half)
         self._to_grid = self._to_grid.ravel()
 
-        nbins = ANGLE_BINS
+        nbins = int(angle_bins)
         self._nbins = nbins
         bin_width = 2 * np.pi / nbins
         bearing = np.mod(np.arctan2(dy, dx), 2 * np.pi)

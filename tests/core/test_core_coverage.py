@@ -266,6 +266,8 @@ def test_sensor_from_params_and_validation():
         CoverageModel(grid, region, s).covered(np.array([1.0, 2.0, 3.0]))
     with pytest.raises(ValueError, match="viewpoints_xy_m"):
         CoverageModel(grid, region, s).covered_many(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="angle_bins"):
+        CoverageModel(grid, region, s, angle_bins=100)
     other = informative_region(grid_of(room(12, 10)), 0.5)
     with pytest.raises(ValueError, match="region"):
         CoverageModel(grid, other, s)
@@ -349,6 +351,29 @@ def test_fast_model_equals_reference_on_random_maps(
     for r, c in free[rng.permutation(len(free))[:4]]:
         xy = centre_xy(grid, r, c)
         np.testing.assert_array_equal(model.covered(xy), reference_covered(grid, region, sens, xy))
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    p_occupied=st.floats(0.0, 0.3),
+    p_unknown=st.floats(0.0, 0.1),
+    angle_bins=st.sampled_from([4, 8, 64, 512]),
+)
+def test_result_does_not_depend_on_the_angle_bins(seed, p_occupied, p_unknown, angle_bins):
+    # Coarse bins leave most targets to the exact segment test: that path must agree too.
+    grid = random_map(seed, 26, 26, p_occupied, p_unknown)
+    region = informative_region(grid, 0.8)
+    sens = sensor(min_range_m=0.0, max_range_m=3.0)
+    coarse = CoverageModel(grid, region, sens, angle_bins=angle_bins)
+    fine = CoverageModel(grid, region, sens)
+    free = np.argwhere(grid.free)
+    rng = np.random.default_rng(seed)
+    for r, c in free[rng.permutation(len(free))[:3]]:
+        xy = centre_xy(grid, r, c)
+        expected = reference_covered(grid, region, sens, xy)
+        np.testing.assert_array_equal(coarse.covered(xy), expected)
+        np.testing.assert_array_equal(fine.covered(xy), expected)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
