@@ -13,7 +13,9 @@ and the robot pass through it:
   ranges; rotated ones by an exact even-odd fill of cell centres plus every cell the outline crosses);
 - an imported raster is resampled so that a target cell is solid when any source pixel overlapping it
   is solid (2D prefix sums make that one vectorised rectangle query per cell), so one-pixel walls
-  survive any change of resolution.
+  survive any change of resolution;
+- solid cells that touch only at a corner (a one-pixel wall drawn as a diagonal staircase) get a cell
+  added between them, so neither a 4- nor an 8-connected path nor a stepping ray slips through.
 
 The polygon helpers here (:func:`polygon_overlap_mask`, :func:`polygon_interior_mask`) are also what the
 HouseExpo importer uses to keep its 0.1 m slit walls closed.
@@ -56,8 +58,34 @@ def ground_truth_grid(world: World, resolution_m: float, scan_height_m: float) -
     for box in world.boxes:
         if box.base_z_m <= scan_height_m <= box.top_z_m:
             mark_box_footprint(solid, spec, box)
+    close_diagonal_gaps(solid)
     cells = np.where(solid, np.uint8(Cell.OCCUPIED), np.uint8(Cell.FREE)).astype(np.uint8)
     return OccupancyGrid(spec, cells)
+
+
+def close_diagonal_gaps(solid: np.ndarray) -> None:
+    """Make solid cells meet by an edge wherever they only meet at a corner (in place).
+
+    A one-pixel wall drawn as a diagonal staircase leaves 2x2 windows with solid cells on one diagonal
+    and free cells on the other; an 8-connected path or a stepping ray slips through there. Each such
+    window gets one more solid cell, repeated until none is left (cells are only ever added, so this
+    ends; one or two passes in practice).
+
+    Args:
+        solid: (rows, cols) bool, modified in place.
+    """
+    while True:
+        a, b = solid[:-1, :-1], solid[:-1, 1:]
+        c, d = solid[1:, :-1], solid[1:, 1:]
+        main_diag = a & d & ~b & ~c
+        anti_diag = b & c & ~a & ~d
+        if not (main_diag.any() or anti_diag.any()):
+            return
+        # Fill the window's lower-right free cell for one pattern, lower-left for the other.
+        rr, cc = np.nonzero(main_diag)
+        solid[rr, cc + 1] = True
+        rr, cc = np.nonzero(anti_diag)
+        solid[rr, cc] = True
 
 
 def footprint_corners_xy(box: Box) -> np.ndarray:

@@ -1,8 +1,8 @@
 """One entry point for every world the simulator can run, and the robot's start pose on it.
 
 :func:`load_world` takes a bundled world's name (``worlds/<name>.yaml``) or a path and dispatches on
-the file: ``.yaml``/``.yml`` with an ``image:`` key is a ROS map_server map, any other YAML is a world
-file, ``.json`` is a HouseExpo plan. Whatever is wrong with the file comes back as one
+the file: ``.yaml``/``.yml`` with an ``image:`` key (or with nothing but map_server keys) is a ROS
+map_server map, any other YAML is a world file, ``.json`` is a HouseExpo plan. Whatever is wrong with the file comes back as one
 :class:`WorldFileError` naming the file, the field and the problem.
 
 Start pose (the robot must begin on free space with room around it, as in the paper's experiments):
@@ -65,7 +65,7 @@ def load_world(name_or_path: str) -> World:
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):
         data = read_yaml_mapping(path)
-        if "image" in data:
+        if _looks_like_ros_map(data):
             return load_ros_map(path, data)
         return load_world_file(path, data)
     if suffix == ".json":
@@ -76,6 +76,19 @@ def load_world(name_or_path: str) -> World:
         text,
         "",
         f"unsupported format {suffix or '(no suffix)'}: expected a world .yaml, a ROS map .yaml or a HouseExpo .json",
+    )
+
+
+#: Keys only a ROS map YAML has: one without ``image:`` is still a (broken) ROS map, and should be
+#: told that its image is missing rather than that ``resolution`` is not a world-file key.
+_ROS_ONLY_KEYS = frozenset(
+    {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode"}
+)
+
+
+def _looks_like_ros_map(data: dict) -> bool:
+    return "image" in data or (
+        bool(_ROS_ONLY_KEYS & set(data)) and not (set(data) - _ROS_ONLY_KEYS)
     )
 
 
