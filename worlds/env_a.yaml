@@ -1,0 +1,1209 @@
+# env_a: a bundled Vantage world (format: worlds/README.md), modelled after the paper's Figs. 2-3:
+# offices whose desks, bookcases and cabinets stand along the walls and carry books, phones, cups and
+# boxes, so the informative band along the room boundary holds what is worth mapping in 3D.
+# Coordinates in metres, x east, y north, z up; the world spans [0, W] x [0, H].
+# Furniture stands with its back (local +y) against a wall, 2 cm off the wall face; yaw 0 = back north.
+
+name: env_a
+description: >-
+  Paper's environment A (Figs. 2a, 3a): seven rooms off two crossing corridors, furnished along the walls.
+size: [20, 20]
+defaults:
+  wall_thickness_m: 0.15
+  wall_height_m: 2.5
+  door_height_m: 2.1
+
+walls:
+  # outer walls (0.2 m), centred 0.1 m inside the bounds
+  - {from: [0.1, 0.1], to: [19.9, 0.1], thickness_m: 0.2}
+  - {from: [19.9, 0.1], to: [19.9, 19.9], thickness_m: 0.2}
+  - {from: [19.9, 19.9], to: [0.1, 19.9], thickness_m: 0.2}
+  - {from: [0.1, 19.9], to: [0.1, 0.1], thickness_m: 0.2}
+  # corridor walls: east-west corridor y 9..11, north-south corridor x 9..11
+  - {from: [0.2, 9], to: [9, 9]}
+  - {from: [9, 0.2], to: [9, 9]}
+  - {from: [0.2, 11], to: [9, 11]}
+  - {from: [9, 11], to: [9, 19.8]}
+  - {from: [11, 11], to: [19.8, 11]}
+  - {from: [11, 11], to: [11, 19.8]}
+  - {from: [11, 9], to: [19.8, 9]}
+  - {from: [11, 0.2], to: [11, 9]}
+  # room partitions
+  - {from: [4.5, 0.2], to: [4.5, 9]}
+  - {from: [11, 15.5], to: [19.8, 15.5]}
+  - {from: [15.5, 0.2], to: [15.5, 9]}
+
+doorways:
+  - {center: [2.5, 9], width_m: 1}  # SW office A -> corridor
+  - {center: [4.5, 1.5], width_m: 1}  # SW office A <-> SW office B
+  - {center: [9, 5.5], width_m: 1}  # SW office B -> corridor
+  - {center: [4.5, 11], width_m: 1.2}  # open office -> corridor
+  - {center: [9, 16.5], width_m: 1}  # open office -> corridor
+  - {center: [11, 17.5], width_m: 1}  # meeting room -> corridor
+  - {center: [11, 13.2], width_m: 1}  # library -> corridor
+  - {center: [16.5, 11], width_m: 1.2}  # library -> corridor
+  - {center: [13.2, 9], width_m: 1}  # SE office A -> corridor
+  - {center: [17.5, 9], width_m: 1}  # SE office B -> corridor
+
+furniture:
+  # SW office A: x 0..4.5, y 0..9
+  - {name: a_sw1_desk1, kind: desk, center: [0.47, 3.8], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: a_sw1_desk2, kind: desk, center: [0.47, 6.1], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: a_sw1_shelf1, kind: shelf, center: [4.23, 3.75], size: [0.9, 0.35], height_m: 1.85, yaw_deg: -90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_sw1_shelf2, kind: shelf, center: [4.23, 4.75], size: [0.9, 0.35], height_m: 1.85, yaw_deg: -90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_sw1_cab1, kind: cabinet, center: [2.1, 0.345], size: [0.8, 0.45], height_m: 1, yaw_deg: 180}
+  - {name: a_sw1_desk3, kind: desk, center: [0.9, 8.555], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  # SW office B: x 4.5..9, y 0..9
+  - {name: a_sw2_desk1, kind: desk, center: [6.575, 0.47], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 180}
+  - {name: a_sw2_desk2, kind: desk, center: [5.575, 8.555], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: a_sw2_desk3, kind: desk, center: [7.375, 8.555], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: a_sw2_shelf1, kind: shelf, center: [4.77, 3.55], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_sw2_shelf2, kind: shelf, center: [4.77, 4.55], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_sw2_cab1, kind: cabinet, center: [8.68, 0.9], size: [0.8, 0.45], height_m: 1, yaw_deg: -90}
+  # open office: x 0..9, y 11..20
+  - {name: a_nw_desk1, kind: desk, center: [1.2, 19.53], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: a_nw_desk2, kind: desk, center: [3, 19.53], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: a_nw_desk3, kind: desk, center: [4.8, 19.53], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: a_nw_desk4, kind: desk, center: [6.6, 19.53], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: a_nw_desk5, kind: desk, center: [0.47, 12.375], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: a_nw_desk6, kind: desk, center: [0.47, 14.175], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: a_nw_shelf1, kind: shelf, center: [0.295, 16.125], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_nw_shelf2, kind: shelf, center: [0.295, 17.125], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_nw_cab1, kind: cabinet, center: [1.1, 11.32], size: [0.8, 0.45], height_m: 1, yaw_deg: 180}
+  - {name: a_nw_shelf3, kind: shelf, center: [6.15, 11.27], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 180, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_nw_cab2, kind: cabinet, center: [7.2, 11.32], size: [0.8, 0.45], height_m: 1, yaw_deg: 180}
+  - {name: a_nw_desk7, kind: desk, center: [8.555, 12.075], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  # meeting room: x 11..20, y 15.5..20
+  - {name: a_ne1_shelf1, kind: shelf, center: [12.025, 19.705], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne1_shelf2, kind: shelf, center: [13.025, 19.705], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne1_cab1, kind: cabinet, center: [14.975, 19.655], size: [0.8, 0.45], height_m: 1, yaw_deg: 0}
+  - {name: a_ne1_desk1, kind: desk, center: [16.975, 19.53], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: a_ne1_desk2, kind: desk, center: [14.775, 15.945], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 180}
+  - {name: a_ne1_shelf3, kind: shelf, center: [19.705, 17.225], size: [0.9, 0.35], height_m: 1.85, yaw_deg: -90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  # library: x 11..20, y 11..15.5
+  - {name: a_ne2_shelf1, kind: shelf, center: [11.825, 15.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne2_shelf2, kind: shelf, center: [12.775, 15.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne2_shelf3, kind: shelf, center: [13.725, 15.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne2_shelf4, kind: shelf, center: [14.675, 15.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne2_shelf5, kind: shelf, center: [15.625, 15.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne2_shelf6, kind: shelf, center: [19.705, 11.925], size: [0.9, 0.35], height_m: 1.85, yaw_deg: -90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne2_shelf7, kind: shelf, center: [19.705, 14.125], size: [0.9, 0.35], height_m: 1.85, yaw_deg: -90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_ne2_desk1, kind: desk, center: [12.075, 11.445], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 180}
+  # SE office A: x 11..15.5, y 0..9
+  - {name: a_se1_desk1, kind: desk, center: [11.445, 1.2], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: a_se1_desk2, kind: desk, center: [11.445, 3], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: a_se1_shelf1, kind: shelf, center: [15.23, 1.05], size: [0.9, 0.35], height_m: 1.85, yaw_deg: -90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_se1_shelf2, kind: shelf, center: [15.23, 2.05], size: [0.9, 0.35], height_m: 1.85, yaw_deg: -90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_se1_cab1, kind: cabinet, center: [15.18, 5.7], size: [0.8, 0.45], height_m: 1, yaw_deg: -90}
+  - {name: a_se1_desk3, kind: desk, center: [13.175, 0.47], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 180}
+  # SE office B: x 15.5..20, y 0..9
+  - {name: a_se2_desk1, kind: desk, center: [19.53, 1.4], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: a_se2_desk2, kind: desk, center: [19.53, 3.2], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: a_se2_desk3, kind: desk, center: [19.53, 5], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: a_se2_shelf1, kind: shelf, center: [15.77, 5.05], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_se2_shelf2, kind: shelf, center: [15.77, 6.05], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: a_se2_cab1, kind: cabinet, center: [16.275, 0.345], size: [0.8, 0.45], height_m: 1, yaw_deg: 180}
+
+objects:
+  # on a_sw1_desk1
+  - {kind: book, on: a_sw1_desk1, position: [0.383, 3.251], color: [40, 130, 140]}
+  - {kind: cup, on: a_sw1_desk1, position: [0.506, 3.663]}
+  - {kind: box, on: a_sw1_desk1, position: [0.573, 4.28], size: [0.3, 0.22, 0.12]}
+  # on a_sw1_desk2
+  - {kind: cup, on: a_sw1_desk2, position: [0.324, 5.946]}
+  - {kind: book, on: a_sw1_desk2, position: [0.614, 6.238], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_desk2, position: [0.655, 6.611], color: [120, 50, 130]}
+  # books on a_sw1_shelf1 boards [1, 2, 3]
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 4.135], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 4.093], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 4.046], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.999], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.947], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.9], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.863], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.831], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.644], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.592], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.55], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.518], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.481], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.439], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf1, level: 1, position: [4.185, 3.392], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.929], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.887], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.85], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.803], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.761], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.719], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.672], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.63], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.403], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf1, level: 2, position: [4.185, 3.366], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 4.125], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 4.073], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 4.031], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 3.994], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 3.947], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 3.895], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 3.673], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 3.465], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 3.423], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_sw1_shelf1, level: 3, position: [4.185, 3.391], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  # a box on a_sw1_shelf1
+  - {kind: box, on: a_sw1_shelf1, level: 4, position: [4.2, 3.75], size: [0.4, 0.25, 0.2]}
+  # books on a_sw1_shelf2 boards [1, 2, 3, 4]
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 5.135], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 5.098], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 5.061], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 5.024], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.977], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.93], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.761], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.729], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.697], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.655], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.508], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.476], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.444], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.412], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf2, level: 1, position: [4.185, 4.38], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 5.135], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 5.093], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 5.051], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 5.009], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.885], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.843], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.801], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.646], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.599], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.557], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.525], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.483], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.436], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.399], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 2, position: [4.185, 4.367], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 5.125], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 5.083], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.892], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.85], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.808], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.776], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.739], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.692], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.64], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.598], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.566], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.529], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.492], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.46], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.423], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 3, position: [4.185, 4.386], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 5.13], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 5.093], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 5.051], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 5.004], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.967], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.925], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.883], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.704], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.667], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.625], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.573], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.526], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.484], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.437], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw1_shelf2, level: 4, position: [4.185, 4.395], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  # on a_sw1_cab1
+  - {kind: box, on: a_sw1_cab1, position: [2.25, 0.345], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: a_sw1_cab1, position: [1.88, 0.395]}
+  # on a_sw1_desk3
+  - {kind: cup, on: a_sw1_desk3, position: [0.404, 8.491]}
+  - {kind: phone, on: a_sw1_desk3, position: [0.738, 8.608]}
+  - {kind: book, on: a_sw1_desk3, position: [1.388, 8.646], color: [30, 120, 60]}
+  # on a_sw2_desk1
+  - {kind: book, on: a_sw2_desk1, position: [6.72, 0.381], color: [200, 160, 40]}
+  - {kind: cup, on: a_sw2_desk1, position: [6.446, 0.638]}
+  - {kind: cup, on: a_sw2_desk1, position: [6.026, 0.629]}
+  # on a_sw2_desk2
+  - {kind: phone, on: a_sw2_desk2, position: [5.116, 8.431]}
+  - {kind: box, on: a_sw2_desk2, position: [5.769, 8.379], size: [0.3, 0.22, 0.12]}
+  - {kind: book, on: a_sw2_desk2, position: [6.072, 8.366], color: [40, 70, 150]}
+  # on a_sw2_desk3
+  - {kind: cup, on: a_sw2_desk3, position: [6.831, 8.703]}
+  - {kind: cup, on: a_sw2_desk3, position: [7.581, 8.676]}
+  # books on a_sw2_shelf1 boards [1, 2, 3]
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.17], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.347], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.384], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.421], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.453], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.49], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.537], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.589], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.636], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.683], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.735], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.782], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.829], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.871], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 1, position: [4.815, 3.913], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.175], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.227], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.269], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.311], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.358], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.4], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.437], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.474], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.521], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.573], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.62], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.667], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.709], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.741], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.773], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.81], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.852], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf1, level: 2, position: [4.815, 3.899], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.165], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.348], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.39], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.442], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.489], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.536], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.588], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.63], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.672], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.714], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.751], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.793], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.835], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.882], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf1, level: 3, position: [4.815, 3.929], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  # a box on a_sw2_shelf1
+  - {kind: box, on: a_sw2_shelf1, level: 4, position: [4.8, 3.55], size: [0.4, 0.25, 0.2]}
+  # books on a_sw2_shelf2 boards [1, 2, 3]
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.165], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.197], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.229], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.266], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.303], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.345], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.387], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.429], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.471], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.503], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.54], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.587], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.634], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.671], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.708], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf2, level: 1, position: [4.815, 4.912], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.165], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.202], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.239], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.271], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.308], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.355], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.397], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.439], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.481], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.523], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.565], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.602], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.639], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.671], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.81], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.847], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.879], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf2, level: 2, position: [4.815, 4.911], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.17], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.217], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.259], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.296], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.333], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.545], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.582], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.629], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.681], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.728], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.765], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.807], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.854], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.891], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_sw2_shelf2, level: 3, position: [4.815, 4.928], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  # a box on a_sw2_shelf2
+  - {kind: box, on: a_sw2_shelf2, level: 4, position: [4.8, 4.55], size: [0.4, 0.25, 0.2]}
+  # on a_sw2_cab1
+  - {kind: box, on: a_sw2_cab1, position: [8.68, 1.05], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: a_sw2_cab1, position: [8.63, 0.68]}
+  # on a_nw_desk1
+  - {kind: cup, on: a_nw_desk1, position: [0.664, 19.61]}
+  - {kind: cup, on: a_nw_desk1, position: [1.385, 19.404]}
+  - {kind: book, on: a_nw_desk1, position: [1.677, 19.659], color: [150, 30, 70]}
+  # on a_nw_desk2
+  - {kind: book, on: a_nw_desk2, position: [2.462, 19.511], color: [200, 160, 40]}
+  - {kind: box, on: a_nw_desk2, position: [2.838, 19.626], size: [0.3, 0.22, 0.12]}
+  # on a_nw_desk3
+  - {kind: phone, on: a_nw_desk3, position: [4.311, 19.439]}
+  - {kind: book, on: a_nw_desk3, position: [4.98, 19.489], color: [150, 30, 70]}
+  # on a_nw_desk4
+  - {kind: box, on: a_nw_desk4, position: [6.122, 19.574], size: [0.3, 0.22, 0.12]}
+  - {kind: cup, on: a_nw_desk4, position: [6.422, 19.339]}
+  - {kind: book, on: a_nw_desk4, position: [6.813, 19.58], color: [30, 120, 60]}
+  # on a_nw_desk5
+  - {kind: cup, on: a_nw_desk5, position: [0.513, 11.911]}
+  - {kind: book, on: a_nw_desk5, position: [0.563, 12.854], color: [210, 100, 30]}
+  # on a_nw_desk6
+  - {kind: book, on: a_nw_desk6, position: [0.507, 13.631], color: [120, 50, 130]}
+  - {kind: cup, on: a_nw_desk6, position: [0.347, 14.699]}
+  # books on a_nw_shelf1 boards [1, 2, 3]
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 15.74], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 15.877], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 15.929], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 15.976], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.013], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.157], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.194], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.236], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.273], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.305], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.342], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.389], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.441], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf1, level: 1, position: [0.34, 16.488], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 15.745], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 15.792], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 15.839], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 15.886], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 15.933], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.09], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.142], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.194], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.246], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.288], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.33], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.382], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.434], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.476], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf1, level: 2, position: [0.34, 16.508], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 15.745], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 15.782], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 15.824], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 15.866], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 15.903], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 15.94], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 15.982], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.034], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.081], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.128], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.18], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.232], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.284], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.336], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.378], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.41], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.452], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf1, level: 3, position: [0.34, 16.499], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  # a box on a_nw_shelf1
+  - {kind: box, on: a_nw_shelf1, level: 4, position: [0.325, 16.125], size: [0.4, 0.25, 0.2]}
+  # books on a_nw_shelf2 boards [0, 1, 2]
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 16.75], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 16.802], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 16.854], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 16.906], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 16.953], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.047], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.089], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.131], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.338], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.375], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.412], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.449], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf2, level: 0, position: [0.34, 17.486], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 16.75], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 16.926], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 16.968], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.01], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.047], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.079], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.111], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.148], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.195], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.242], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.373], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.415], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.452], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf2, level: 1, position: [0.34, 17.494], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 16.745], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 16.905], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 16.952], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 16.999], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.046], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.088], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.125], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.167], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.204], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.246], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.288], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.32], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.362], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.409], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.446], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf2, level: 2, position: [0.34, 17.478], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  # a box on a_nw_shelf2
+  - {kind: box, on: a_nw_shelf2, level: 4, position: [0.325, 17.125], size: [0.4, 0.25, 0.2]}
+  # on a_nw_cab1
+  - {kind: box, on: a_nw_cab1, position: [1.25, 11.32], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: a_nw_cab1, position: [0.88, 11.37]}
+  # books on a_nw_shelf3 boards [1, 2, 3]
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [6.392, 11.315], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [6.345, 11.315], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [6.298, 11.315], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [6.165, 11.315], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [6.118, 11.315], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [6.071, 11.315], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [6.029, 11.315], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [5.992, 11.315], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [5.95, 11.315], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [5.903, 11.315], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [5.861, 11.315], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [5.824, 11.315], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf3, level: 1, position: [5.787, 11.315], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.53, 11.315], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.483, 11.315], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.436, 11.315], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.389, 11.315], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.337, 11.315], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.285, 11.315], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.243, 11.315], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [6.201, 11.315], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [5.972, 11.315], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [5.92, 11.315], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [5.878, 11.315], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [5.841, 11.315], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf3, level: 2, position: [5.794, 11.315], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.535, 11.315], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.493, 11.315], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.446, 11.315], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.404, 11.315], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.362, 11.315], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.213, 11.315], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.171, 11.315], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.124, 11.315], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.082, 11.315], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [6.04, 11.315], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [5.998, 11.315], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [5.951, 11.315], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [5.909, 11.315], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [5.877, 11.315], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [5.845, 11.315], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_nw_shelf3, level: 3, position: [5.803, 11.315], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  # a box on a_nw_shelf3
+  - {kind: box, on: a_nw_shelf3, level: 4, position: [6.15, 11.3], size: [0.4, 0.25, 0.2]}
+  # on a_nw_cab2
+  - {kind: box, on: a_nw_cab2, position: [7.35, 11.32], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: a_nw_cab2, position: [6.98, 11.37]}
+  # on a_nw_desk7
+  - {kind: phone, on: a_nw_desk7, position: [8.552, 12.545]}
+  - {kind: cup, on: a_nw_desk7, position: [8.545, 11.945]}
+  - {kind: book, on: a_nw_desk7, position: [8.505, 11.562], color: [40, 130, 140]}
+  # books on a_ne1_shelf1 boards [1, 2, 3]
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.65, 19.66], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.697, 19.66], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.734, 19.66], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.766, 19.66], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.808, 19.66], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.86, 19.66], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.907, 19.66], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [11.954, 19.66], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.006, 19.66], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.048, 19.66], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.085, 19.66], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.122, 19.66], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.159, 19.66], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.196, 19.66], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.233, 19.66], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.275, 19.66], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.322, 19.66], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.364, 19.66], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 1, position: [12.401, 19.66], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [11.64, 19.66], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [11.771, 19.66], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [11.808, 19.66], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [11.85, 19.66], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [11.902, 19.66], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [11.944, 19.66], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [11.986, 19.66], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [12.028, 19.66], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [12.236, 19.66], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [12.288, 19.66], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [12.335, 19.66], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf1, level: 2, position: [12.377, 19.66], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [11.645, 19.66], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [11.682, 19.66], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [11.714, 19.66], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [11.884, 19.66], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [11.926, 19.66], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [11.968, 19.66], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.015, 19.66], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.067, 19.66], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.119, 19.66], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.161, 19.66], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.203, 19.66], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.255, 19.66], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.297, 19.66], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.329, 19.66], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf1, level: 3, position: [12.371, 19.66], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  # a box on a_ne1_shelf1
+  - {kind: box, on: a_ne1_shelf1, level: 4, position: [12.025, 19.675], size: [0.4, 0.25, 0.2]}
+  # books on a_ne1_shelf2 boards [1, 2, 3]
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [12.65, 19.66], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [12.697, 19.66], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [12.734, 19.66], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [12.917, 19.66], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [12.969, 19.66], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [13.126, 19.66], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [13.168, 19.66], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [13.21, 19.66], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [13.257, 19.66], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [13.304, 19.66], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [13.351, 19.66], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf2, level: 1, position: [13.398, 19.66], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [12.812, 19.66], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [12.859, 19.66], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [12.911, 19.66], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [12.963, 19.66], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [13.015, 19.66], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [13.244, 19.66], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [13.286, 19.66], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [13.328, 19.66], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [13.36, 19.66], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf2, level: 2, position: [13.397, 19.66], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.64, 19.66], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.677, 19.66], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.724, 19.66], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.771, 19.66], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.813, 19.66], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.85, 19.66], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.887, 19.66], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.924, 19.66], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [12.961, 19.66], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.008, 19.66], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.055, 19.66], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.097, 19.66], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.134, 19.66], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.171, 19.66], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.213, 19.66], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.255, 19.66], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.292, 19.66], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.329, 19.66], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf2, level: 3, position: [13.366, 19.66], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  # a box on a_ne1_shelf2
+  - {kind: box, on: a_ne1_shelf2, level: 4, position: [13.025, 19.675], size: [0.4, 0.25, 0.2]}
+  # on a_ne1_cab1
+  - {kind: box, on: a_ne1_cab1, position: [14.825, 19.655], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: a_ne1_cab1, position: [15.195, 19.605]}
+  # on a_ne1_desk1
+  - {kind: cup, on: a_ne1_desk1, position: [16.493, 19.4]}
+  - {kind: book, on: a_ne1_desk1, position: [16.764, 19.607], color: [170, 40, 40]}
+  - {kind: cup, on: a_ne1_desk1, position: [17.492, 19.443]}
+  # on a_ne1_desk2
+  - {kind: box, on: a_ne1_desk2, position: [14.947, 16.066], size: [0.3, 0.22, 0.12]}
+  - {kind: cup, on: a_ne1_desk2, position: [14.586, 15.983]}
+  - {kind: phone, on: a_ne1_desk2, position: [14.25, 16.018]}
+  # books on a_ne1_shelf3 boards [0, 1, 2, 3]
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.61], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.573], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.536], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.504], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.467], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.425], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.388], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.346], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.304], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.272], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.071], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 17.029], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 16.997], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 16.96], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 16.923], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 0, position: [19.66, 16.881], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.605], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.563], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.521], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.484], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.452], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.41], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.368], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.331], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.125], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.088], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.056], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 17.019], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 16.977], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 16.94], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 16.908], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 1, position: [19.66, 16.871], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.61], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.568], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.526], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.494], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.452], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.4], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.353], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.311], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.093], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 17.041], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 16.994], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 16.957], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 16.92], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf3, level: 2, position: [19.66, 16.873], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.605], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.446], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.409], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.362], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.117], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.075], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.038], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 17.001], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 16.959], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 16.907], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne1_shelf3, level: 3, position: [19.66, 16.86], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  # a box on a_ne1_shelf3
+  - {kind: box, on: a_ne1_shelf3, level: 4, position: [19.675, 17.225], size: [0.4, 0.25, 0.2]}
+  # books on a_ne2_shelf1 boards [1, 2, 3]
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.44, 15.185], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.477, 15.185], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.524, 15.185], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.576, 15.185], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.618, 15.185], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.655, 15.185], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.697, 15.185], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.836, 15.185], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.878, 15.185], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.93, 15.185], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [11.982, 15.185], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [12.029, 15.185], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [12.071, 15.185], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [12.118, 15.185], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [12.16, 15.185], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf1, level: 1, position: [12.197, 15.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.573, 15.185], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.615, 15.185], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.662, 15.185], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.818, 15.185], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.855, 15.185], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.892, 15.185], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.929, 15.185], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.961, 15.185], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [11.993, 15.185], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [12.035, 15.185], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [12.077, 15.185], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [12.119, 15.185], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 2, position: [12.171, 15.185], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.45, 15.185], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.492, 15.185], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.529, 15.185], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.566, 15.185], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.608, 15.185], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.66, 15.185], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.702, 15.185], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.739, 15.185], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.899, 15.185], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.936, 15.185], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [11.968, 15.185], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [12.005, 15.185], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [12.052, 15.185], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [12.094, 15.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [12.131, 15.185], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf1, level: 3, position: [12.173, 15.185], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  # a box on a_ne2_shelf1
+  - {kind: box, on: a_ne2_shelf1, level: 4, position: [11.825, 15.2], size: [0.4, 0.25, 0.2]}
+  # books on a_ne2_shelf2 boards [1, 2, 3]
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.39, 15.185], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.427, 15.185], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.464, 15.185], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.501, 15.185], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.543, 15.185], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.59, 15.185], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.637, 15.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.674, 15.185], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.716, 15.185], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.768, 15.185], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.81, 15.185], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.842, 15.185], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.879, 15.185], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.921, 15.185], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [12.968, 15.185], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [13.01, 15.185], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [13.047, 15.185], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [13.094, 15.185], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf2, level: 1, position: [13.141, 15.185], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.39, 15.185], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.427, 15.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.464, 15.185], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.506, 15.185], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.548, 15.185], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.585, 15.185], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.632, 15.185], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.684, 15.185], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.731, 15.185], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.876, 15.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.913, 15.185], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.95, 15.185], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [12.982, 15.185], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [13.019, 15.185], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [13.061, 15.185], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [13.108, 15.185], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf2, level: 2, position: [13.15, 15.185], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.39, 15.185], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.422, 15.185], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.459, 15.185], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.501, 15.185], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.538, 15.185], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.57, 15.185], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.612, 15.185], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.654, 15.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.696, 15.185], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.743, 15.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.79, 15.185], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.837, 15.185], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.879, 15.185], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.916, 15.185], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [12.958, 15.185], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [13.01, 15.185], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [13.052, 15.185], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [13.084, 15.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf2, level: 3, position: [13.121, 15.185], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  # a box on a_ne2_shelf2
+  - {kind: box, on: a_ne2_shelf2, level: 4, position: [12.775, 15.2], size: [0.4, 0.25, 0.2]}
+  # books on a_ne2_shelf3 boards [1, 2, 3]
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.34, 15.185], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.372, 15.185], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.404, 15.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.441, 15.185], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.478, 15.185], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.51, 15.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.552, 15.185], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.604, 15.185], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.651, 15.185], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.872, 15.185], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.909, 15.185], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.946, 15.185], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [13.978, 15.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [14.01, 15.185], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [14.052, 15.185], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 1, position: [14.094, 15.185], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.35, 15.185], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.397, 15.185], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.434, 15.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.476, 15.185], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.528, 15.185], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.575, 15.185], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.612, 15.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.644, 15.185], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.686, 15.185], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.728, 15.185], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.77, 15.185], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.817, 15.185], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.854, 15.185], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf3, level: 2, position: [13.891, 15.185], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.34, 15.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.377, 15.185], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.414, 15.185], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.456, 15.185], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.508, 15.185], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.55, 15.185], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.587, 15.185], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.624, 15.185], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.656, 15.185], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.688, 15.185], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.725, 15.185], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.762, 15.185], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [13.978, 15.185], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [14.015, 15.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf3, level: 3, position: [14.057, 15.185], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  # a box on a_ne2_shelf3
+  - {kind: box, on: a_ne2_shelf3, level: 4, position: [13.725, 15.2], size: [0.4, 0.25, 0.2]}
+  # books on a_ne2_shelf4 boards [1, 2, 3]
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.295, 15.185], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.332, 15.185], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.369, 15.185], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.406, 15.185], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.443, 15.185], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.485, 15.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.532, 15.185], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.584, 15.185], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.626, 15.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.668, 15.185], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.853, 15.185], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.89, 15.185], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.932, 15.185], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [14.979, 15.185], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf4, level: 1, position: [15.031, 15.185], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.295, 15.185], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.342, 15.185], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.384, 15.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.426, 15.185], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.478, 15.185], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.53, 15.185], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.582, 15.185], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.624, 15.185], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.661, 15.185], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.698, 15.185], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.73, 15.185], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.772, 15.185], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.819, 15.185], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.856, 15.185], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.888, 15.185], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.93, 15.185], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [14.977, 15.185], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [15.019, 15.185], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf4, level: 2, position: [15.056, 15.185], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.3, 15.185], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.352, 15.185], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.394, 15.185], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.436, 15.185], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.483, 15.185], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.525, 15.185], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.681, 15.185], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.733, 15.185], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.785, 15.185], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.837, 15.185], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.884, 15.185], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.921, 15.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [14.958, 15.185], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [15, 15.185], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf4, level: 3, position: [15.042, 15.185], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  # a box on a_ne2_shelf4
+  - {kind: box, on: a_ne2_shelf4, level: 4, position: [14.675, 15.2], size: [0.4, 0.25, 0.2]}
+  # books on a_ne2_shelf5 boards [0, 1, 2]
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.24, 15.185], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.465, 15.185], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.507, 15.185], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.544, 15.185], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.576, 15.185], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.618, 15.185], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.665, 15.185], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.907, 15.185], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.944, 15.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 0, position: [15.981, 15.185], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.25, 15.185], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.292, 15.185], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.597, 15.185], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.639, 15.185], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.833, 15.185], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.87, 15.185], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.907, 15.185], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.949, 15.185], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf5, level: 1, position: [15.986, 15.185], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.245, 15.185], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.292, 15.185], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.334, 15.185], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.565, 15.185], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.607, 15.185], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.644, 15.185], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.819, 15.185], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.861, 15.185], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.913, 15.185], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.96, 15.185], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf5, level: 2, position: [15.997, 15.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  # a box on a_ne2_shelf5
+  - {kind: box, on: a_ne2_shelf5, level: 4, position: [15.625, 15.2], size: [0.4, 0.25, 0.2]}
+  # books on a_ne2_shelf6 boards [1, 2, 3]
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.305], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.263], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.216], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.174], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.142], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.1], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.058], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 12.026], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.853], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.816], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.784], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.752], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.71], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.658], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.611], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf6, level: 1, position: [19.66, 11.574], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 12.3], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 12.248], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 12.196], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 12.149], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 12.102], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 12.05], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 12.008], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.971], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.838], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.796], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.749], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.702], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.655], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.603], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf6, level: 2, position: [19.66, 11.556], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 12.31], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 12.278], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 12.236], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 12.194], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 11.904], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 11.857], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 11.81], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf6, level: 3, position: [19.66, 11.768], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  # a box on a_ne2_shelf6
+  - {kind: box, on: a_ne2_shelf6, level: 4, position: [19.675, 11.925], size: [0.4, 0.25, 0.2]}
+  # books on a_ne2_shelf7 boards [2, 3, 4]
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.5], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.453], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.406], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.364], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.16], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.118], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.076], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 14.034], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 13.997], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 13.965], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 13.923], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 13.871], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 13.824], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 2, position: [19.66, 13.777], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 3, position: [19.66, 14.385], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf7, level: 3, position: [19.66, 14.178], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_ne2_shelf7, level: 3, position: [19.66, 14.041], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_ne2_shelf7, level: 3, position: [19.66, 14.004], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 3, position: [19.66, 13.962], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_ne2_shelf7, level: 3, position: [19.66, 13.77], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 14.505], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 14.458], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 14.411], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 14.196], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 14.037], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 13.995], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 13.953], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 13.906], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 13.869], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 13.837], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 13.795], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_ne2_shelf7, level: 4, position: [19.66, 13.748], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  # on a_ne2_desk1
+  - {kind: box, on: a_ne2_desk1, position: [12.199, 11.356], size: [0.3, 0.22, 0.12]}
+  - {kind: book, on: a_ne2_desk1, position: [11.572, 11.54], color: [220, 210, 190]}
+  # on a_se1_desk1
+  - {kind: book, on: a_se1_desk1, position: [11.401, 0.684], color: [150, 30, 70]}
+  - {kind: phone, on: a_se1_desk1, position: [11.353, 1.061]}
+  - {kind: book, on: a_se1_desk1, position: [11.349, 1.378], color: [150, 30, 70]}
+  # on a_se1_desk2
+  - {kind: box, on: a_se1_desk2, position: [11.583, 2.475], size: [0.3, 0.22, 0.12]}
+  - {kind: book, on: a_se1_desk2, position: [11.636, 2.871], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_desk2, position: [11.567, 3.526], color: [40, 70, 150]}
+  # books on a_se1_shelf1 boards [1, 2, 3]
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.425], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.373], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.326], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.279], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.237], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.09], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.048], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 1.006], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 0.964], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 0.912], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 0.87], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 0.833], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 0.791], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 0.744], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf1, level: 1, position: [15.185, 0.702], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.425], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.373], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.321], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.274], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.227], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.185], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.143], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.096], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.054], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 1.012], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 0.796], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 0.759], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 0.722], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf1, level: 2, position: [15.185, 0.685], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.425], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.383], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.341], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.299], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.262], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.22], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.173], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.126], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.079], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.037], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 1.005], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 0.799], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 0.767], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf1, level: 3, position: [15.185, 0.725], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  # a box on a_se1_shelf1
+  - {kind: box, on: a_se1_shelf1, level: 4, position: [15.2, 1.05], size: [0.4, 0.25, 0.2]}
+  # books on a_se1_shelf2 boards [0, 1, 2, 3]
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 2.435], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 2.393], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 2.341], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 2.289], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 2.242], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 2.078], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 2.036], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 1.994], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 1.957], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 1.724], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 0, position: [15.185, 1.682], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 2.435], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 2.403], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 2.361], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 2.314], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 2.173], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 1.934], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 1.892], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 1.86], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 1.818], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 1.776], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 1.744], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 1, position: [15.185, 1.712], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.425], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.373], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.331], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.294], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.252], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.215], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.183], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.151], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.109], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.062], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 2.025], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.988], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.946], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.899], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.847], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.8], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.753], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.706], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf2, level: 2, position: [15.185, 1.669], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2.435], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2.393], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2.215], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2.163], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2.121], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2.079], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2.037], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 2], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 1.958], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 1.813], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 1.766], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 1.724], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_se1_shelf2, level: 3, position: [15.185, 1.677], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  # a box on a_se1_shelf2
+  - {kind: box, on: a_se1_shelf2, level: 4, position: [15.2, 2.05], size: [0.4, 0.25, 0.2]}
+  # on a_se1_cab1
+  - {kind: box, on: a_se1_cab1, position: [15.18, 5.85], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: a_se1_cab1, position: [15.13, 5.48]}
+  # on a_se1_desk3
+  - {kind: box, on: a_se1_desk3, position: [13.681, 0.513], size: [0.3, 0.22, 0.12]}
+  - {kind: cup, on: a_se1_desk3, position: [13.003, 0.504]}
+  # on a_se2_desk1
+  - {kind: phone, on: a_se2_desk1, position: [19.587, 1.947]}
+  - {kind: book, on: a_se2_desk1, position: [19.577, 1.236], color: [170, 40, 40]}
+  # on a_se2_desk2
+  - {kind: box, on: a_se2_desk2, position: [19.36, 3.384], size: [0.3, 0.22, 0.12]}
+  - {kind: book, on: a_se2_desk2, position: [19.639, 3.08], color: [220, 210, 190]}
+  # on a_se2_desk3
+  - {kind: book, on: a_se2_desk3, position: [19.383, 5.157], color: [60, 60, 60]}
+  - {kind: phone, on: a_se2_desk3, position: [19.336, 4.523]}
+  # books on a_se2_shelf1 boards [1, 2, 3]
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 4.67], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 4.712], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 4.759], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 4.811], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 4.858], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 4.905], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 4.952], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 5.094], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 5.294], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 5.336], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 5.383], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf1, level: 1, position: [15.815, 5.42], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.67], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.707], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.744], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.781], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.823], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.875], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.922], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 4.969], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.016], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.053], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.09], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.137], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.184], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.221], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.253], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.295], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.337], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.369], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.401], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 2, position: [15.815, 5.433], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.665], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.697], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.734], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.771], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.808], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.855], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.907], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.949], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 4.991], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 5.043], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 5.09], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 5.215], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf1, level: 3, position: [15.815, 5.402], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  # a box on a_se2_shelf1
+  - {kind: box, on: a_se2_shelf1, level: 4, position: [15.8, 5.05], size: [0.4, 0.25, 0.2]}
+  # books on a_se2_shelf2 boards [1, 2, 3]
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 5.665], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 5.707], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 5.754], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 5.791], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 5.828], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.011], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.048], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.09], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.127], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.164], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.206], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.243], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.275], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.307], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.349], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: a_se2_shelf2, level: 1, position: [15.815, 6.401], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 5.675], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 5.727], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 5.903], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 5.94], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 6.118], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 6.16], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 6.298], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 6.33], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 6.362], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: a_se2_shelf2, level: 2, position: [15.815, 6.399], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 5.787], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 5.829], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 5.876], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 5.923], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 5.965], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 6.002], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 6.175], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: a_se2_shelf2, level: 3, position: [15.815, 6.222], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  # a box on a_se2_shelf2
+  - {kind: box, on: a_se2_shelf2, level: 4, position: [15.8, 6.05], size: [0.4, 0.25, 0.2]}
+  # on a_se2_cab1
+  - {kind: box, on: a_se2_cab1, position: [16.425, 0.345], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: a_se2_cab1, position: [16.055, 0.395]}
+
+start: {x_m: 1.5, y_m: 10, theta_deg: 0}

@@ -1,0 +1,923 @@
+# env_b: a bundled Vantage world (format: worlds/README.md), modelled after the paper's Figs. 2-3:
+# offices whose desks, bookcases and cabinets stand along the walls and carry books, phones, cups and
+# boxes, so the informative band along the room boundary holds what is worth mapping in 3D.
+# Coordinates in metres, x east, y north, z up; the world spans [0, W] x [0, H].
+# Furniture stands with its back (local +y) against a wall, 2 cm off the wall face; yaw 0 = back north.
+
+name: env_b
+description: >-
+  Paper's environment B (Figs. 2b, 3b): seven rooms off one north-south corridor, furnished along the walls.
+size: [10, 20]
+defaults:
+  wall_thickness_m: 0.15
+  wall_height_m: 2.5
+  door_height_m: 2.1
+
+walls:
+  # outer walls (0.2 m), centred 0.1 m inside the bounds
+  - {from: [0.1, 0.1], to: [9.9, 0.1], thickness_m: 0.2}
+  - {from: [9.9, 0.1], to: [9.9, 19.9], thickness_m: 0.2}
+  - {from: [9.9, 19.9], to: [0.1, 19.9], thickness_m: 0.2}
+  - {from: [0.1, 19.9], to: [0.1, 0.1], thickness_m: 0.2}
+  # corridor walls: x 4..6
+  - {from: [4, 0.2], to: [4, 19.8]}
+  - {from: [6, 0.2], to: [6, 19.8]}
+  # room partitions
+  - {from: [0.2, 5], to: [4, 5]}
+  - {from: [0.2, 10], to: [4, 10]}
+  - {from: [0.2, 15], to: [4, 15]}
+  - {from: [6, 6.5], to: [9.8, 6.5]}
+  - {from: [6, 13.5], to: [9.8, 13.5]}
+
+doorways:
+  - {center: [4, 2.5], width_m: 1}  # west room 1 -> corridor
+  - {center: [4, 7.5], width_m: 1}  # west room 2 -> corridor
+  - {center: [4, 12.5], width_m: 1}  # west room 3 -> corridor
+  - {center: [4, 17.5], width_m: 1}  # west room 4 -> corridor
+  - {center: [6, 4.8], width_m: 1}  # east room 1 -> corridor
+  - {center: [6, 10], width_m: 1}  # east room 2 -> corridor
+  - {center: [6, 16.8], width_m: 1}  # east room 3 -> corridor
+
+furniture:
+  # west room 1: x 0..4, y 0..5
+  - {name: b_w1_desk1, kind: desk, center: [0.47, 1.1], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: b_w1_desk2, kind: desk, center: [2.7, 0.47], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 180}
+  - {name: b_w1_shelf1, kind: shelf, center: [0.85, 4.73], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_w1_shelf2, kind: shelf, center: [0.295, 3.95], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  # west room 2: x 0..4, y 5..10
+  - {name: b_w2_desk1, kind: desk, center: [0.47, 6.075], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: b_w2_desk2, kind: desk, center: [0.47, 7.875], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 90}
+  - {name: b_w2_shelf1, kind: shelf, center: [1.75, 9.73], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_w2_cab1, kind: cabinet, center: [1.5, 5.32], size: [0.8, 0.45], height_m: 1, yaw_deg: 180}
+  - {name: b_w2_shelf2, kind: shelf, center: [2.55, 5.27], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 180, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  # west room 3: x 0..4, y 10..15
+  - {name: b_w3_shelf1, kind: shelf, center: [0.295, 10.825], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_w3_shelf2, kind: shelf, center: [0.295, 11.775], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_w3_shelf3, kind: shelf, center: [0.295, 12.725], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_w3_desk1, kind: desk, center: [1.1, 14.555], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: b_w3_desk2, kind: desk, center: [2.4, 10.445], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 180}
+  # west room 4: x 0..4, y 15..20
+  - {name: b_w4_desk1, kind: desk, center: [1, 19.53], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: b_w4_desk2, kind: desk, center: [2.7, 19.53], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 0}
+  - {name: b_w4_shelf1, kind: shelf, center: [0.295, 15.825], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 90, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_w4_cab1, kind: cabinet, center: [1.4, 15.32], size: [0.8, 0.45], height_m: 1, yaw_deg: 180}
+  - {name: b_w4_shelf2, kind: shelf, center: [2.55, 15.27], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 180, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  # east room 1: x 6..10, y 0..6.5
+  - {name: b_e1_desk1, kind: desk, center: [9.53, 1.2], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: b_e1_desk2, kind: desk, center: [9.53, 3], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: b_e1_shelf1, kind: shelf, center: [6.725, 0.295], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 180, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e1_shelf2, kind: shelf, center: [6.925, 6.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e1_shelf3, kind: shelf, center: [7.925, 6.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e1_cab1, kind: cabinet, center: [9.655, 5.1], size: [0.8, 0.45], height_m: 1, yaw_deg: -90}
+  # east room 2: x 6..10, y 6.5..13.5
+  - {name: b_e2_desk1, kind: desk, center: [9.53, 7.575], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: b_e2_desk2, kind: desk, center: [9.53, 9.375], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: b_e2_desk3, kind: desk, center: [9.53, 11.175], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: b_e2_shelf1, kind: shelf, center: [8.025, 6.77], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 180, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e2_shelf2, kind: shelf, center: [8.025, 13.23], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e2_cab1, kind: cabinet, center: [9.075, 13.18], size: [0.8, 0.45], height_m: 1, yaw_deg: 0}
+  # east room 3: x 6..10, y 13.5..20
+  - {name: b_e3_shelf1, kind: shelf, center: [6.825, 19.705], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e3_shelf2, kind: shelf, center: [7.775, 19.705], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e3_shelf3, kind: shelf, center: [8.725, 19.705], size: [0.9, 0.35], height_m: 1.85, yaw_deg: 0, levels_m: [0.1, 0.45, 0.8, 1.15, 1.5]}
+  - {name: b_e3_desk1, kind: desk, center: [9.53, 14.575], size: [1.4, 0.7], height_m: 0.75, yaw_deg: -90}
+  - {name: b_e3_desk2, kind: desk, center: [7.775, 13.945], size: [1.4, 0.7], height_m: 0.75, yaw_deg: 180}
+
+objects:
+  # on b_w1_desk1
+  - {kind: book, on: b_w1_desk1, position: [0.383, 0.551], color: [40, 130, 140]}
+  - {kind: cup, on: b_w1_desk1, position: [0.506, 0.963]}
+  - {kind: box, on: b_w1_desk1, position: [0.573, 1.58], size: [0.3, 0.22, 0.12]}
+  # on b_w1_desk2
+  - {kind: cup, on: b_w1_desk2, position: [2.854, 0.324]}
+  - {kind: book, on: b_w1_desk2, position: [2.562, 0.614], color: [150, 30, 70]}
+  - {kind: book, on: b_w1_desk2, position: [2.189, 0.655], color: [120, 50, 130]}
+  # books on b_w1_shelf1 boards [1, 2, 3]
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.465, 4.685], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.507, 4.685], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.554, 4.685], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.601, 4.685], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.653, 4.685], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.7, 4.685], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.737, 4.685], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.769, 4.685], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [0.956, 4.685], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [1.008, 4.685], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [1.05, 4.685], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [1.082, 4.685], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [1.119, 4.685], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [1.161, 4.685], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf1, level: 1, position: [1.208, 4.685], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.671, 4.685], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.713, 4.685], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.75, 4.685], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.797, 4.685], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.839, 4.685], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.881, 4.685], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.928, 4.685], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [0.97, 4.685], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [1.197, 4.685], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf1, level: 2, position: [1.234, 4.685], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [0.475, 4.685], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [0.527, 4.685], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [0.569, 4.685], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [0.606, 4.685], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [0.653, 4.685], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [0.705, 4.685], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [0.927, 4.685], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [1.135, 4.685], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [1.177, 4.685], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w1_shelf1, level: 3, position: [1.209, 4.685], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  # a box on b_w1_shelf1
+  - {kind: box, on: b_w1_shelf1, level: 4, position: [0.85, 4.7], size: [0.4, 0.25, 0.2]}
+  # books on b_w1_shelf2 boards [0, 1, 2]
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.565], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.602], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.639], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.676], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.723], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.77], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.939], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 3.971], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 4.003], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 4.045], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 4.192], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 4.224], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 4.256], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 4.288], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf2, level: 0, position: [0.34, 4.32], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 3.565], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 3.607], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 3.649], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 3.691], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 3.815], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 3.857], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 3.899], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.054], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.101], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.143], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.175], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.217], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.264], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.301], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 1, position: [0.34, 4.333], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 3.575], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 3.617], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 3.808], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 3.85], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 3.892], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 3.924], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 3.961], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.008], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.06], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.102], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.134], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.171], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.208], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.24], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.277], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w1_shelf2, level: 2, position: [0.34, 4.314], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  # a box on b_w1_shelf2
+  - {kind: box, on: b_w1_shelf2, level: 4, position: [0.325, 3.95], size: [0.4, 0.25, 0.2]}
+  # on b_w2_desk1
+  - {kind: cup, on: b_w2_desk1, position: [0.453, 5.942]}
+  - {kind: phone, on: b_w2_desk1, position: [0.518, 6.21]}
+  - {kind: book, on: b_w2_desk1, position: [0.539, 6.613], color: [200, 160, 40]}
+  # on b_w2_desk2
+  - {kind: book, on: b_w2_desk2, position: [0.434, 7.741], color: [150, 30, 70]}
+  - {kind: box, on: b_w2_desk2, position: [0.648, 8.029], size: [0.3, 0.22, 0.12]}
+  # books on b_w2_shelf1 boards [1, 2, 3]
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.365, 9.685], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.397, 9.685], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.429, 9.685], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.461, 9.685], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.498, 9.685], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.545, 9.685], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.587, 9.685], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.624, 9.685], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.666, 9.685], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.708, 9.685], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.75, 9.685], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.792, 9.685], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.829, 9.685], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.871, 9.685], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.923, 9.685], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [1.975, 9.685], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [2.027, 9.685], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [2.069, 9.685], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 1, position: [2.101, 9.685], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.37, 9.685], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.412, 9.685], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.459, 9.685], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.501, 9.685], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.533, 9.685], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.575, 9.685], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.627, 9.685], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.669, 9.685], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.701, 9.685], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.743, 9.685], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.795, 9.685], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.837, 9.685], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.874, 9.685], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.921, 9.685], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [1.968, 9.685], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [2.01, 9.685], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [2.047, 9.685], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [2.079, 9.685], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf1, level: 2, position: [2.111, 9.685], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.375, 9.685], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.422, 9.685], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.469, 9.685], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.521, 9.685], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.573, 9.685], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.625, 9.685], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.667, 9.685], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.699, 9.685], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.741, 9.685], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [1.984, 9.685], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [2.021, 9.685], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [2.063, 9.685], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w2_shelf1, level: 3, position: [2.105, 9.685], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  # a box on b_w2_shelf1
+  - {kind: box, on: b_w2_shelf1, level: 4, position: [1.75, 9.7], size: [0.4, 0.25, 0.2]}
+  # on b_w2_cab1
+  - {kind: box, on: b_w2_cab1, position: [1.65, 5.32], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: b_w2_cab1, position: [1.28, 5.37]}
+  # books on b_w2_shelf2 boards [1, 2, 3]
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.925, 5.315], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.878, 5.315], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.831, 5.315], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.779, 5.315], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.732, 5.315], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.69, 5.315], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.653, 5.315], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.487, 5.315], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.455, 5.315], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.423, 5.315], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.391, 5.315], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.349, 5.315], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.297, 5.315], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.255, 5.315], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.218, 5.315], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf2, level: 1, position: [2.181, 5.315], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.93, 5.315], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.893, 5.315], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.856, 5.315], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.809, 5.315], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.767, 5.315], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.735, 5.315], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.698, 5.315], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.656, 5.315], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.619, 5.315], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.582, 5.315], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.54, 5.315], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.493, 5.315], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.446, 5.315], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.409, 5.315], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.377, 5.315], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.34, 5.315], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.298, 5.315], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.261, 5.315], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.224, 5.315], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 2, position: [2.187, 5.315], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.925, 5.315], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.878, 5.315], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.841, 5.315], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.804, 5.315], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.762, 5.315], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.725, 5.315], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.693, 5.315], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.651, 5.315], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.609, 5.315], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.572, 5.315], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.535, 5.315], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.498, 5.315], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.456, 5.315], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.414, 5.315], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.377, 5.315], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.345, 5.315], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.308, 5.315], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.266, 5.315], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.219, 5.315], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w2_shelf2, level: 3, position: [2.172, 5.315], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  # a box on b_w2_shelf2
+  - {kind: box, on: b_w2_shelf2, level: 4, position: [2.55, 5.3], size: [0.4, 0.25, 0.2]}
+  # books on b_w3_shelf1 boards [1, 2, 3]
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.445], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.492], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.539], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.581], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.628], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.67], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.707], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.744], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.956], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 10.993], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 11.04], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 11.092], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 11.139], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 1, position: [0.34, 11.176], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.541], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.588], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.63], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.667], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.704], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.736], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.778], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.83], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.882], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.929], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 10.966], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 11.003], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 11.05], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 11.097], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 11.144], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf1, level: 2, position: [0.34, 11.196], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.45], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.492], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.534], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.581], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.628], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.781], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.818], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.855], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.892], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.929], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 10.976], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 11.023], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 11.07], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 11.117], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 11.164], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_w3_shelf1, level: 3, position: [0.34, 11.206], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  # a box on b_w3_shelf1
+  - {kind: box, on: b_w3_shelf1, level: 4, position: [0.325, 10.825], size: [0.4, 0.25, 0.2]}
+  # books on b_w3_shelf2 boards [1, 2, 3]
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.665], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.702], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.744], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.781], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.813], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.845], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.887], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.939], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 11.981], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 12.018], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 12.055], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 12.092], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf2, level: 1, position: [0.34, 12.129], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.395], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.543], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.59], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.627], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.836], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.868], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.905], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 11.947], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 12.1], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf2, level: 2, position: [0.34, 12.147], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.39], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.422], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.464], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.516], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.563], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.605], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.652], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.699], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 11.736], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 12.088], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf2, level: 3, position: [0.34, 12.135], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  # a box on b_w3_shelf2
+  - {kind: box, on: b_w3_shelf2, level: 4, position: [0.325, 11.775], size: [0.4, 0.25, 0.2]}
+  # books on b_w3_shelf3 boards [1, 2, 3]
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.35], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.397], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.439], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.476], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.513], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.56], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.607], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.644], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.681], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.718], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.755], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.797], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.834], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 12.876], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf3, level: 1, position: [0.34, 13.082], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 12.345], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 12.387], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 12.434], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 12.682], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 12.734], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 12.776], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 12.961], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 13.008], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 13.05], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf3, level: 2, position: [0.34, 13.087], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 12.345], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 12.387], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 12.434], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 12.486], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 12.538], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 12.779], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 12.996], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 13.038], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_w3_shelf3, level: 3, position: [0.34, 13.075], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  # a box on b_w3_shelf3
+  - {kind: box, on: b_w3_shelf3, level: 4, position: [0.325, 12.725], size: [0.4, 0.25, 0.2]}
+  # on b_w3_desk1
+  - {kind: book, on: b_w3_desk1, position: [0.619, 14.639], color: [220, 210, 190]}
+  - {kind: cup, on: b_w3_desk1, position: [0.929, 14.417]}
+  - {kind: book, on: b_w3_desk1, position: [1.554, 14.653], color: [150, 30, 70]}
+  # on b_w3_desk2
+  - {kind: cup, on: b_w3_desk2, position: [2.252, 10.468]}
+  - {kind: book, on: b_w3_desk2, position: [1.949, 10.49], color: [120, 50, 130]}
+  # on b_w4_desk1
+  - {kind: phone, on: b_w4_desk1, position: [0.811, 19.659]}
+  - {kind: cup, on: b_w4_desk1, position: [1.167, 19.364]}
+  - {kind: book, on: b_w4_desk1, position: [1.455, 19.677], color: [200, 160, 40]}
+  # on b_w4_desk2
+  - {kind: book, on: b_w4_desk2, position: [2.245, 19.374], color: [220, 210, 190]}
+  - {kind: phone, on: b_w4_desk2, position: [2.499, 19.473]}
+  - {kind: box, on: b_w4_desk2, position: [2.9, 19.548], size: [0.3, 0.22, 0.12]}
+  # books on b_w4_shelf1 boards [1, 2, 3]
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.45], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.666], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.713], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.75], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.782], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.814], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.856], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.903], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.94], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 15.977], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 16.019], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 16.066], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 16.108], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf1, level: 1, position: [0.34, 16.15], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.45], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.497], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.534], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.576], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.618], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.66], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.707], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.749], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.791], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.94], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 15.982], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 16.029], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 16.071], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 16.113], size: [0.04, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_w4_shelf1, level: 2, position: [0.34, 16.155], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 15.445], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 15.936], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 15.973], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 16.01], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 16.052], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 16.099], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 16.146], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf1, level: 3, position: [0.34, 16.183], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  # a box on b_w4_shelf1
+  - {kind: box, on: b_w4_shelf1, level: 4, position: [0.325, 15.825], size: [0.4, 0.25, 0.2]}
+  # on b_w4_cab1
+  - {kind: box, on: b_w4_cab1, position: [1.55, 15.32], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: b_w4_cab1, position: [1.18, 15.37]}
+  # books on b_w4_shelf2 boards [1, 2, 3, 4]
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.925, 15.315], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.873, 15.315], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.831, 15.315], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.789, 15.315], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.742, 15.315], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.695, 15.315], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.643, 15.315], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.262, 15.315], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.23, 15.315], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w4_shelf2, level: 1, position: [2.188, 15.315], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 2, position: [2.616, 15.315], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 2, position: [2.574, 15.315], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_w4_shelf2, level: 2, position: [2.372, 15.315], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf2, level: 2, position: [2.33, 15.315], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 2, position: [2.283, 15.315], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 2, position: [2.241, 15.315], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 2, position: [2.194, 15.315], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.935, 15.315], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.893, 15.315], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.846, 15.315], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.809, 15.315], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.772, 15.315], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.725, 15.315], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.678, 15.315], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.636, 15.315], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.599, 15.315], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.567, 15.315], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.397, 15.315], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.355, 15.315], size: [0.04, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.313, 15.315], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.266, 15.315], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 3, position: [2.214, 15.315], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.935, 15.315], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.893, 15.315], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.672, 15.315], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.625, 15.315], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.583, 15.315], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.546, 15.315], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.509, 15.315], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.472, 15.315], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.435, 15.315], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.256, 15.315], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.219, 15.315], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_w4_shelf2, level: 4, position: [2.187, 15.315], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  # on b_e1_desk1
+  - {kind: book, on: b_e1_desk1, position: [9.658, 1.661], color: [30, 120, 60]}
+  - {kind: phone, on: b_e1_desk1, position: [9.466, 0.75]}
+  # on b_e1_desk2
+  - {kind: cup, on: b_e1_desk2, position: [9.651, 2.813]}
+  - {kind: book, on: b_e1_desk2, position: [9.581, 2.453], color: [60, 60, 60]}
+  # books on b_e1_shelf1 boards [1, 2, 3]
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [7.1, 0.34], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [7.048, 0.34], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [7.006, 0.34], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.974, 0.34], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.932, 0.34], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.88, 0.34], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.838, 0.34], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.619, 0.34], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.447, 0.34], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.415, 0.34], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.378, 0.34], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf1, level: 1, position: [6.341, 0.34], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [7.11, 0.34], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [7.073, 0.34], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [7.026, 0.34], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [6.646, 0.34], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [6.609, 0.34], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [6.567, 0.34], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [6.52, 0.34], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [6.468, 0.34], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [6.426, 0.34], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 2, position: [6.389, 0.34], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [7.1, 0.34], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [7.058, 0.34], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [7.021, 0.34], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.974, 0.34], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.922, 0.34], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.88, 0.34], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.848, 0.34], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.811, 0.34], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.774, 0.34], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.742, 0.34], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.545, 0.34], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.508, 0.34], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.466, 0.34], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.419, 0.34], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf1, level: 3, position: [6.377, 0.34], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  # a box on b_e1_shelf1
+  - {kind: box, on: b_e1_shelf1, level: 4, position: [6.725, 0.325], size: [0.4, 0.25, 0.2]}
+  # books on b_e1_shelf2 boards [1, 2, 3]
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.54, 6.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.572, 6.185], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.609, 6.185], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.651, 6.185], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.688, 6.185], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.73, 6.185], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.772, 6.185], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [6.804, 6.185], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [7.005, 6.185], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [7.047, 6.185], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [7.079, 6.185], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [7.234, 6.185], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 1, position: [7.276, 6.185], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.54, 6.185], size: [0.03, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.572, 6.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.614, 6.185], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.656, 6.185], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.693, 6.185], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.74, 6.185], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.782, 6.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.814, 6.185], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.851, 6.185], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.893, 6.185], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.93, 6.185], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.962, 6.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [6.999, 6.185], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [7.041, 6.185], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [7.078, 6.185], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [7.11, 6.185], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [7.147, 6.185], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [7.194, 6.185], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [7.246, 6.185], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf2, level: 2, position: [7.293, 6.185], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [6.54, 6.185], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [6.582, 6.185], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [6.634, 6.185], size: [0.05, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [6.681, 6.185], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [6.723, 6.185], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [6.941, 6.185], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [6.993, 6.185], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [7.04, 6.185], size: [0.04, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [7.077, 6.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [7.114, 6.185], size: [0.04, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [7.161, 6.185], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [7.213, 6.185], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf2, level: 3, position: [7.26, 6.185], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  # a box on b_e1_shelf2
+  - {kind: box, on: b_e1_shelf2, level: 4, position: [6.925, 6.2], size: [0.4, 0.25, 0.2]}
+  # books on b_e1_shelf3 boards [0, 1, 2]
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [7.545, 6.185], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [7.592, 6.185], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [7.634, 6.185], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [7.859, 6.185], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [7.901, 6.185], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [7.948, 6.185], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [7.995, 6.185], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [8.042, 6.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [8.079, 6.185], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [8.121, 6.185], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [8.168, 6.185], size: [0.04, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [8.205, 6.185], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [8.242, 6.185], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 0, position: [8.289, 6.185], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.54, 6.185], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.582, 6.185], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.629, 6.185], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.778, 6.185], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.83, 6.185], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.882, 6.185], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.924, 6.185], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [7.961, 6.185], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [8.008, 6.185], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [8.146, 6.185], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [8.183, 6.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [8.225, 6.185], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e1_shelf3, level: 1, position: [8.267, 6.185], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [7.55, 6.185], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [7.602, 6.185], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [7.757, 6.185], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [7.804, 6.185], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [7.846, 6.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [8.055, 6.185], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [8.087, 6.185], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [8.129, 6.185], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [8.171, 6.185], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [8.213, 6.185], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e1_shelf3, level: 2, position: [8.265, 6.185], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  # a box on b_e1_shelf3
+  - {kind: box, on: b_e1_shelf3, level: 4, position: [7.925, 6.2], size: [0.4, 0.25, 0.2]}
+  # on b_e1_cab1
+  - {kind: box, on: b_e1_cab1, position: [9.655, 5.25], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: b_e1_cab1, position: [9.605, 4.88]}
+  # on b_e2_desk1
+  - {kind: phone, on: b_e2_desk1, position: [9.379, 7.708]}
+  - {kind: box, on: b_e2_desk1, position: [9.464, 7.442], size: [0.3, 0.22, 0.12]}
+  - {kind: book, on: b_e2_desk1, position: [9.665, 7.079], color: [150, 30, 70]}
+  # on b_e2_desk2
+  - {kind: cup, on: b_e2_desk2, position: [9.622, 9.925]}
+  - {kind: cup, on: b_e2_desk2, position: [9.358, 9.231]}
+  - {kind: box, on: b_e2_desk2, position: [9.443, 8.893], size: [0.3, 0.22, 0.12]}
+  # on b_e2_desk3
+  - {kind: book, on: b_e2_desk3, position: [9.629, 11.635], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_desk3, position: [9.408, 11.336], color: [60, 60, 60]}
+  # books on b_e2_shelf1 boards [1, 2, 3]
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.41, 6.815], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.373, 6.815], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.331, 6.815], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.294, 6.815], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.262, 6.815], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.23, 6.815], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.188, 6.815], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.136, 6.815], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.094, 6.815], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8.052, 6.815], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [8, 6.815], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [7.948, 6.815], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [7.901, 6.815], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [7.864, 6.815], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [7.822, 6.815], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [7.775, 6.815], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [7.728, 6.815], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf1, level: 1, position: [7.681, 6.815], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [8.41, 6.815], size: [0.03, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [8.368, 6.815], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [8.321, 6.815], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [8.284, 6.815], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [8.242, 6.815], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [8.195, 6.815], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [8.158, 6.815], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [7.794, 6.815], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [7.752, 6.815], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [7.7, 6.815], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e2_shelf1, level: 2, position: [7.658, 6.815], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.405, 6.815], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.26, 6.815], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.223, 6.815], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.186, 6.815], size: [0.03, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.154, 6.815], size: [0.03, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.117, 6.815], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.075, 6.815], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [8.028, 6.815], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.986, 6.815], size: [0.03, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.954, 6.815], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.922, 6.815], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.89, 6.815], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.848, 6.815], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.801, 6.815], size: [0.04, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.759, 6.815], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.712, 6.815], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf1, level: 3, position: [7.66, 6.815], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  # a box on b_e2_shelf1
+  - {kind: box, on: b_e2_shelf1, level: 4, position: [8.025, 6.8], size: [0.4, 0.25, 0.2]}
+  # books on b_e2_shelf2 boards [1, 2, 3]
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.65, 13.185], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.697, 13.185], size: [0.04, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.744, 13.185], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.791, 13.185], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.833, 13.185], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.87, 13.185], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.912, 13.185], size: [0.05, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [7.964, 13.185], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.006, 13.185], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.038, 13.185], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.075, 13.185], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.246, 13.185], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.278, 13.185], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.31, 13.185], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.347, 13.185], size: [0.04, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 1, position: [8.394, 13.185], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.65, 13.185], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.702, 13.185], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.749, 13.185], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.791, 13.185], size: [0.04, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.828, 13.185], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.865, 13.185], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.902, 13.185], size: [0.03, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.934, 13.185], size: [0.03, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [7.966, 13.185], size: [0.03, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [8.008, 13.185], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [8.241, 13.185], size: [0.03, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [8.278, 13.185], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [8.32, 13.185], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [8.357, 13.185], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf2, level: 2, position: [8.389, 13.185], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.65, 13.185], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.692, 13.185], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.729, 13.185], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.771, 13.185], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.808, 13.185], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.84, 13.185], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.882, 13.185], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.934, 13.185], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [7.976, 13.185], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [8.206, 13.185], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [8.253, 13.185], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [8.305, 13.185], size: [0.05, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [8.357, 13.185], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e2_shelf2, level: 3, position: [8.404, 13.185], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  # a box on b_e2_shelf2
+  - {kind: box, on: b_e2_shelf2, level: 4, position: [8.025, 13.2], size: [0.4, 0.25, 0.2]}
+  # on b_e2_cab1
+  - {kind: box, on: b_e2_cab1, position: [8.925, 13.18], size: [0.3, 0.25, 0.18]}
+  - {kind: cup, on: b_e2_cab1, position: [9.295, 13.13]}
+  # books on b_e3_shelf1 boards [1, 2, 3]
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [6.445, 19.66], size: [0.04, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [6.492, 19.66], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [6.936, 19.66], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [6.988, 19.66], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [7.04, 19.66], size: [0.05, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [7.087, 19.66], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [7.134, 19.66], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_e3_shelf1, level: 1, position: [7.181, 19.66], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf1, level: 2, position: [6.72, 19.66], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf1, level: 2, position: [6.757, 19.66], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf1, level: 2, position: [6.804, 19.66], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf1, level: 2, position: [6.856, 19.66], size: [0.05, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf1, level: 2, position: [6.908, 19.66], size: [0.05, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf1, level: 2, position: [7.145, 19.66], size: [0.03, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf1, level: 2, position: [7.187, 19.66], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.445, 19.66], size: [0.04, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.492, 19.66], size: [0.05, 0.2, 0.25], color: [220, 210, 190]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.534, 19.66], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.571, 19.66], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.618, 19.66], size: [0.05, 0.2, 0.28], color: [220, 210, 190]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.67, 19.66], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.712, 19.66], size: [0.03, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.744, 19.66], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.776, 19.66], size: [0.03, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.813, 19.66], size: [0.04, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.86, 19.66], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.902, 19.66], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.939, 19.66], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [6.976, 19.66], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [7.013, 19.66], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [7.06, 19.66], size: [0.05, 0.2, 0.22], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [7.102, 19.66], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [7.144, 19.66], size: [0.05, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf1, level: 3, position: [7.191, 19.66], size: [0.04, 0.2, 0.25], color: [40, 70, 150]}
+  # a box on b_e3_shelf1
+  - {kind: box, on: b_e3_shelf1, level: 4, position: [6.825, 19.675], size: [0.4, 0.25, 0.2]}
+  # books on b_e3_shelf2 boards [1, 2, 3]
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.4, 19.66], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.442, 19.66], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.484, 19.66], size: [0.05, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.531, 19.66], size: [0.04, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.573, 19.66], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.756, 19.66], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.808, 19.66], size: [0.05, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.85, 19.66], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.892, 19.66], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.939, 19.66], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [7.981, 19.66], size: [0.04, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [8.018, 19.66], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [8.05, 19.66], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [8.092, 19.66], size: [0.05, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 1, position: [8.134, 19.66], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.39, 19.66], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.53, 19.66], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.567, 19.66], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.609, 19.66], size: [0.04, 0.2, 0.25], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.755, 19.66], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.802, 19.66], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.849, 19.66], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.891, 19.66], size: [0.04, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.928, 19.66], size: [0.03, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [7.96, 19.66], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [8.002, 19.66], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [8.049, 19.66], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [8.091, 19.66], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf2, level: 2, position: [8.138, 19.66], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.395, 19.66], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.442, 19.66], size: [0.05, 0.2, 0.25], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.484, 19.66], size: [0.03, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.521, 19.66], size: [0.04, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.568, 19.66], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.61, 19.66], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.81, 19.66], size: [0.03, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.852, 19.66], size: [0.05, 0.2, 0.22], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.899, 19.66], size: [0.04, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.936, 19.66], size: [0.03, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [7.968, 19.66], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [8.01, 19.66], size: [0.05, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [8.052, 19.66], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [8.084, 19.66], size: [0.03, 0.2, 0.25], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf2, level: 3, position: [8.121, 19.66], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  # a box on b_e3_shelf2
+  - {kind: box, on: b_e3_shelf2, level: 4, position: [7.775, 19.675], size: [0.4, 0.25, 0.2]}
+  # books on b_e3_shelf3 boards [0, 1, 2]
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.345, 19.66], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.387, 19.66], size: [0.04, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.434, 19.66], size: [0.05, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.476, 19.66], size: [0.03, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.518, 19.66], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.565, 19.66], size: [0.04, 0.2, 0.22], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.612, 19.66], size: [0.05, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.654, 19.66], size: [0.03, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.696, 19.66], size: [0.05, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.748, 19.66], size: [0.05, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.795, 19.66], size: [0.04, 0.2, 0.22], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.832, 19.66], size: [0.03, 0.2, 0.25], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [8.964, 19.66], size: [0.04, 0.2, 0.25], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [9.001, 19.66], size: [0.03, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [9.038, 19.66], size: [0.04, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 0, position: [9.075, 19.66], size: [0.03, 0.2, 0.22], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.431, 19.66], size: [0.03, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.468, 19.66], size: [0.04, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.51, 19.66], size: [0.04, 0.2, 0.28], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.547, 19.66], size: [0.03, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.584, 19.66], size: [0.04, 0.2, 0.28], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.631, 19.66], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.678, 19.66], size: [0.04, 0.2, 0.28], color: [30, 120, 60]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.715, 19.66], size: [0.03, 0.2, 0.22], color: [220, 210, 190]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.747, 19.66], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.789, 19.66], size: [0.05, 0.2, 0.25], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.841, 19.66], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.883, 19.66], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.925, 19.66], size: [0.05, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [8.972, 19.66], size: [0.04, 0.2, 0.28], color: [120, 50, 130]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [9.019, 19.66], size: [0.05, 0.2, 0.25], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [9.061, 19.66], size: [0.03, 0.2, 0.28], color: [170, 40, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 1, position: [9.093, 19.66], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.345, 19.66], size: [0.04, 0.2, 0.28], color: [60, 60, 60]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.392, 19.66], size: [0.05, 0.2, 0.28], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.525, 19.66], size: [0.03, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.567, 19.66], size: [0.05, 0.2, 0.22], color: [200, 160, 40]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.619, 19.66], size: [0.05, 0.2, 0.22], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.671, 19.66], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.713, 19.66], size: [0.03, 0.2, 0.28], color: [40, 130, 140]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.755, 19.66], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.807, 19.66], size: [0.05, 0.2, 0.25], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.859, 19.66], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.911, 19.66], size: [0.05, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.953, 19.66], size: [0.03, 0.2, 0.28], color: [210, 100, 30]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [8.995, 19.66], size: [0.05, 0.2, 0.22], color: [40, 70, 150]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [9.037, 19.66], size: [0.03, 0.2, 0.22], color: [150, 30, 70]}
+  - {kind: book, on: b_e3_shelf3, level: 2, position: [9.079, 19.66], size: [0.05, 0.2, 0.25], color: [150, 30, 70]}
+  # a box on b_e3_shelf3
+  - {kind: box, on: b_e3_shelf3, level: 4, position: [8.725, 19.675], size: [0.4, 0.25, 0.2]}
+  # on b_e3_desk1
+  - {kind: cup, on: b_e3_desk1, position: [9.597, 14.775]}
+  - {kind: book, on: b_e3_desk1, position: [9.39, 14.413], color: [40, 130, 140]}
+  # on b_e3_desk2
+  - {kind: cup, on: b_e3_desk2, position: [7.652, 13.83]}
+  - {kind: phone, on: b_e3_desk2, position: [7.226, 13.966]}
+
+start: {x_m: 5, y_m: 1.2, theta_deg: 90}
