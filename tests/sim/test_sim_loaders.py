@@ -103,7 +103,6 @@ def test_every_ros_map_loads_at_its_documented_size(row):
     assert area == pytest.approx(solid_area, rel=1e-9)
 
 
-@pytest.mark.slow
 def test_the_largest_ros_maps_build_a_scene():
     for name in ("fr_intel", "stage_willow_full"):
         world = load_world(str(MAPS / "ros" / f"{name}.yaml"))
