@@ -759,9 +759,7 @@ def _count_word(n: int) -> str:
 
 def _show(value: Any) -> str:
     """A value as the user wrote it (YAML-ish), short."""
-    if isinstance(value, float) and value.is_integer():
-        text = repr(value)
-    elif isinstance(value, list):
+    if isinstance(value, list):
         text = "[" + ", ".join(_show(v) for v in value) + "]"
     elif isinstance(value, dict):
         text = "{" + ", ".join(f"{k}: {_show(v)}" for k, v in value.items()) + "}"
