@@ -15,19 +15,28 @@ required count, ``ceil(threshold * U_c)`` elements for ``U_c`` coverable ones
   still-uncovered elements (ties to the lowest index) until the required count is reached. Its count
   is within ``H(max set size)`` of optimal for full cover.
 * :func:`ilp_set_cover` is the exact minimum by mixed-integer programming (``scipy.optimize.milp``,
-  HiGHS): binary ``x_j`` per set, binary ``y_c`` per element class, ``y_c <= sum_{j covers c} x_j``,
-  ``sum_c w_c y_c >= required``, minimise ``sum_j x_j``. Elements contained in exactly the same sets
-  are one class of weight ``w_c`` (their count); this is exact and shrinks a grid's thousands of cells
-  to the few hundred regions of the viewpoints' overlap pattern. It is time-limited; when the limit
-  is hit the better of the solver's incumbent and the greedy answer is returned, and
-  :class:`IlpSetCover` says it is not proven optimal.
+  HiGHS): binary ``x_j`` per set, ``y_c`` in [0, 1] per element class, ``y_c <= sum_{j covers c} x_j``,
+  ``sum_c w_c y_c >= required``, minimise ``sum_j x_j`` (``y`` need not be integer: with binary ``x``
+  it can reach 1 exactly on covered classes). Elements contained in exactly the same sets are one
+  class of weight ``w_c`` (their count), which is exact and shrinks thousands of grid cells to the
+  regions of the viewpoints' overlap pattern.
+
+**Exact solver, step by step** (each step keeps the optimum): drop sets contained in another set
+(swap them for the container); take greedy's answer improved by local search (drop redundant sets,
+replace two sets by one) as the incumbent; if it meets the LP relaxation's bound rounded up, it is
+optimal and no branching is needed (the usual case on GHEC's instances, whose LP bound is tight);
+otherwise branch and bound with ``sum_j x_j <= incumbent - 1``: its optimum, or "infeasible", which
+proves the incumbent optimal. The whole is time-limited; when the limit is hit the best solution known
+is returned and :class:`IlpSetCover` says it is not proven optimal.
 
 Both return the chosen set indices sorted ascending.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -230,7 +239,7 @@ class IlpSetCover:
     Attributes:
         chosen: indices of the chosen sets, ascending.
         proven_optimal: False when the time limit stopped the solver first (``chosen`` is then the
-            better of the solver's best solution so far and the greedy one).
+            best solution known: the branch and bound's incumbent, or greedy improved by local search).
         message: the solver's status in words.
     """
 
@@ -263,51 +272,126 @@ def ilp_set_cover_status(
 
 
 def ilp_on_instance(instance: CoverInstance, time_limit_s: float = 10.0) -> IlpSetCover:
-    """The exact set cover on an already reduced instance."""
+    """The exact set cover on an already reduced instance (module docstring, "Exact solver")."""
     if not (np.isfinite(time_limit_s) and time_limit_s > 0):
         raise ValueError(f"time_limit_s must be positive and finite, got {time_limit_s}")
     if instance.required == 0:
         return IlpSetCover([], True, "nothing to cover")
-    a = instance.incidence
+    deadline = time.perf_counter() + time_limit_s
+    keep = _undominated(instance.incidence)
+    a = instance.incidence[keep].tocsc()
+    w = instance.weights
+    best = _local_search(a, w, instance.required, _greedy(a, w, instance.required), deadline)
     n_sets, n_classes = a.shape
-    full = instance.required >= int(instance.weights.sum())
-    if full:
-        # Every class must be covered: the classic formulation A^T x >= 1, no y variables needed.
-        constraints = [LinearConstraint(a.T.tocsr(), lb=1, ub=np.inf)]
-        c = np.ones(n_sets)
-        n_var = n_sets
-    else:
-        # y_c - sum_{j covers c} x_j <= 0 and sum_c w_c y_c >= required.
-        link = sparse.hstack([-a.T, sparse.identity(n_classes, format="csr")], format="csr")
-        count = sparse.csr_matrix(
-            np.concatenate([np.zeros(n_sets), instance.weights.astype(np.float64)])[None, :]
+    objective, constraints, integrality = _program(a, w, instance.required)
+
+    lp = milp(objective, constraints=constraints, bounds=Bounds(0, 1), options=_options(deadline))
+    if lp.status == 0 and len(best) <= math.ceil(lp.fun - 1e-6):
+        return IlpSetCover(
+            _original(keep, best), True, f"optimal: {len(best)} sets meet the LP bound {lp.fun:.3f}"
         )
-        constraints = [
-            LinearConstraint(link, lb=-np.inf, ub=0),
-            LinearConstraint(count, lb=instance.required, ub=np.inf),
-        ]
-        c = np.concatenate([np.ones(n_sets), np.zeros(n_classes)])
-        n_var = n_sets + n_classes
+
+    # Search only for solutions better than the heuristic one.
+    fewer = LinearConstraint(
+        np.concatenate([np.ones(n_sets), np.zeros(n_classes)])[None, :], 0, len(best) - 1
+    )
     res = milp(
-        c,
-        constraints=constraints,
-        integrality=np.ones(n_var),
+        objective,
+        constraints=[*constraints, fewer],
+        integrality=integrality,
         bounds=Bounds(0, 1),
-        options={"time_limit": float(time_limit_s), "disp": False},
+        options=_options(deadline),
     )
     if res.status == 0:
-        return IlpSetCover(_chosen(res.x, n_sets), True, str(res.message))
-    # Stopped by the limit: the incumbent, if any, can be far from optimal (HiGHS may not have
-    # improved its first feasible point yet), so return the better of it and the greedy answer.
-    greedy = greedy_on_instance(instance)
-    if res.x is None:
-        return IlpSetCover(greedy, False, f"{res.message}; no incumbent, greedy solution returned")
-    incumbent = _chosen(res.x, n_sets)
-    if len(greedy) < len(incumbent):
+        return IlpSetCover(_original(keep, _chosen(res.x, n_sets)), True, str(res.message))
+    if res.status == 2:
         return IlpSetCover(
-            greedy, False, f"{res.message}; greedy solution was better than the incumbent"
+            _original(keep, best), True, f"optimal: no cover with fewer than {len(best)} sets"
         )
-    return IlpSetCover(incumbent, False, str(res.message))
+    if res.x is not None:
+        return IlpSetCover(_original(keep, _chosen(res.x, n_sets)), False, str(res.message))
+    return IlpSetCover(
+        _original(keep, best), False, f"{res.message}; the local-search solution is returned"
+    )
+
+
+def _options(deadline: float) -> dict:
+    return {"time_limit": max(1e-3, deadline - time.perf_counter()), "disp": False}
+
+
+def _program(
+    a: sparse.csc_matrix, w: np.ndarray, required: int
+) -> tuple[np.ndarray, list, np.ndarray]:
+    """Objective, constraints and integrality of the ILP over variables (x_1..x_N, y_1..y_C)."""
+    n_sets, n_classes = a.shape
+    # y_c <= sum_{j covers c} x_j and sum_c w_c y_c >= required. y may stay continuous: with x binary
+    # the right-hand side is an integer, so y_c can be 1 exactly when some chosen set covers c.
+    link = sparse.hstack([-a.T, sparse.identity(n_classes, format="csr")], format="csr")
+    count = sparse.csr_matrix(np.concatenate([np.zeros(n_sets), w.astype(np.float64)])[None, :])
+    constraints = [
+        LinearConstraint(link, lb=-np.inf, ub=0),
+        LinearConstraint(count, lb=required, ub=np.inf),
+    ]
+    objective = np.concatenate([np.ones(n_sets), np.zeros(n_classes)])
+    integrality = np.concatenate([np.ones(n_sets), np.zeros(n_classes)])
+    return objective, constraints, integrality
+
+
+def _undominated(a: sparse.csc_matrix) -> np.ndarray:
+    """Sets not contained in another set (of equal sets the lowest index stays), ascending.
+
+    Any solution stays a solution, with no more sets, when a contained set is swapped for its container,
+    so the optimum over the remaining sets is the optimum.
+    """
+    rows = a.tocsr().astype(np.int32)
+    size = np.asarray(rows.sum(axis=1)).ravel()
+    overlap = (rows @ rows.T).toarray()
+    inside = overlap == size[:, None]  # inside[j, i]: set j is contained in set i
+    np.fill_diagonal(inside, False)
+    equal = inside & inside.T
+    lower = np.tril(np.ones_like(equal), k=-1).astype(bool)  # i < j
+    dominated = (inside & ~equal).any(axis=1) | (equal & lower).any(axis=1)
+    return np.flatnonzero(~dominated)
+
+
+def _greedy(a: sparse.csc_matrix, w: np.ndarray, required: int) -> list[int]:
+    return greedy_on_instance(CoverInstance(a, w, required, int(w.sum()), int(w.sum())))
+
+
+def _local_search(
+    a: sparse.csc_matrix, w: np.ndarray, required: int, start: list[int], deadline: float
+) -> list[int]:
+    """Improve a solution by dropping redundant sets and swapping two sets for one, until neither
+    helps or the deadline (``time.perf_counter()`` seconds) passes."""
+    rows = a.tocsr()
+    chosen = list(start)
+
+    def covered_by(sets: list[int]) -> np.ndarray:
+        if not sets:
+            return np.zeros(a.shape[1], dtype=np.int64)
+        return np.asarray(rows[sets].sum(axis=0)).ravel()
+
+    improved = True
+    while improved and time.perf_counter() < deadline:
+        improved = False
+        for j in sorted(chosen, reverse=True):
+            rest = [k for k in chosen if k != j]
+            if int(w[covered_by(rest) > 0].sum()) >= required:
+                chosen, improved = rest, True
+        for p, q in itertools.combinations(sorted(chosen), 2):
+            rest = [k for k in chosen if k not in (p, q)]
+            count = covered_by(rest)
+            need = required - int(w[count > 0].sum())
+            gain = rows @ np.where(count == 0, w, 0)
+            j = int(np.argmax(gain))
+            if gain[j] >= need:
+                chosen, improved = sorted([*rest, j]), True
+                break
+    return sorted(chosen)
+
+
+def _original(keep: np.ndarray, chosen: list[int]) -> list[int]:
+    return sorted(int(keep[j]) for j in chosen)
 
 
 def _chosen(x: np.ndarray, n_sets: int) -> list[int]:

@@ -76,6 +76,24 @@ def test_threshold_below_one_needs_fewer_sets():
     assert ilp_set_cover(sets, universe, 0.5) == [0]
 
 
+def test_ilp_prefers_containers_and_the_lowest_of_equal_sets():
+    # set 2 lies inside set 0, set 1 equals set 0: only sets 0 and 3 are worth choosing
+    sets = [arr(0, 1, 2, 3), arr(0, 1, 2, 3), arr(1, 2), arr(4, 5)]
+    result = ilp_set_cover_status(sets, np.arange(6), 1.0)
+    assert result.chosen == [0, 3] and result.proven_optimal
+
+
+def test_ilp_proves_optimality_by_bound_or_by_search():
+    # disjoint sets: greedy is optimal and meets the LP bound, no branching needed
+    easy = ilp_set_cover_status([arr(0, 1), arr(2, 3), arr(4)], np.arange(5), 1.0)
+    assert easy.proven_optimal and "LP bound" in easy.message
+    # the classic instance: greedy's 3 sets must be beaten by the search
+    rows = [np.arange(0, 7), np.arange(7, 14)]
+    lures = [arr(0, 1, 2, 3, 7, 8, 9, 10), arr(4, 5, 11, 12), arr(6, 13)]
+    hard = ilp_set_cover_status(lures + rows, np.arange(14), 1.0)
+    assert hard.proven_optimal and hard.chosen == [3, 4] and "LP bound" not in hard.message
+
+
 def test_uncoverable_elements_are_left_out_of_the_universe():
     # 100 and 101 are in no set: "cover everything" means everything coverable
     sets = [arr(0, 1), arr(2, 3)]
