@@ -1,0 +1,93 @@
+"""RGB-D capture speed (the paper's Kinect observations, Sec. II-C-2 / III-C) against bare Embree.
+
+Scene: the bundled world ``env_a`` (its trimesh scene, about 16 k triangles), the camera of the
+default :class:`~planner.params.Params` (640 x 480, 57 x 43 degrees, 0.5-8 m, tilted down), at a few
+free poses with the most clearance in different parts of the world (1 with ``quick``, else 3), one
+observation of ``camera_pan_positions`` (7) images at each.
+
+- ``embree_raw_rays_per_s``: the bare primitive the camera uses, ``mesh.ray.intersects_first`` (Embree
+  through trimesh), on exactly the rays of each image.
+- ``camera_rays_per_s``: the whole pipeline per image: ray directions for the pose, the same cast,
+  exact hit points, depth-range filter, colours, and adding the points to a
+  :class:`~planner.mapping.cloud.VoxelCloud` (``cloud_voxel_size_m``).
+- ``camera_pipeline_over_raw``: their ratio (1.0 would mean the pipeline costs nothing on top).
+
+Raw and pipeline are timed image by image, interleaved, and each image's time is the best of a few
+sweeps (each sweep starts a fresh cloud so it repeats the same work), because this machine is shared.
+Also reported: ``camera_points_per_image`` (valid pixels, mean) and ``camera_cloud_voxels`` (the cloud
+after one sweep).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from planner.mapping.cloud import VoxelCloud
+from planner.params import Params
+from planner.sim.camera import RgbdCamera
+from planner.sim.ground_truth import ground_truth_grid
+from planner.sim.loaders import clearance_m, load_world
+from planner.sim.scene import build_scene
+from planner.sim.world import Pose2D
+
+
+def bench_poses(clearance: np.ndarray, cell_to_world, count: int) -> list[Pose2D]:
+    """``count`` poses spread over the world: the freest cell, then repeatedly the freest cell
+    farthest from those already chosen (among cells with at least half the best clearance)."""
+    best = float(clearance.max())
+    rc = np.argwhere(clearance >= 0.5 * best)
+    xy = cell_to_world(rc)
+    chosen = [int(np.argmax(clearance[rc[:, 0], rc[:, 1]]))]
+    while len(chosen) < count:
+        d = np.min(np.linalg.norm(xy[:, None, :] - xy[chosen][None, :, :], axis=2), axis=1)
+        chosen.append(int(np.argmax(d)))
+    return [Pose2D(float(xy[i, 0]), float(xy[i, 1]), 0.6 * k) for k, i in enumerate(chosen)]
+
+
+def run(quick: bool) -> dict:
+    params = Params()
+    world = load_world("env_a")
+    scene = build_scene(world)
+    truth = ground_truth_grid(world, params.grid_resolution_m, params.lidar_height_m)
+    poses = bench_poses(clearance_m(truth), truth.spec.cell_to_world, 1 if quick else 3)
+    camera = RgbdCamera.from_params(scene.mesh, params)
+    intersector = scene.mesh.ray
+    pans = [
+        2.0 * math.pi * k / params.camera_pan_positions for k in range(params.camera_pan_positions)
+    ]
+    images = [(pose, pan) for pose in poses for pan in pans]
+    sweeps = 2 if quick else 3
+
+    raw_s = np.full(len(images), np.inf)
+    pipe_s = np.full(len(images), np.inf)
+    points = np.zeros(len(images), dtype=np.int64)
+    voxels = 0
+    for _ in range(sweeps):
+        cloud = VoxelCloud(params.cloud_voxel_size_m)
+        for i, (pose, pan) in enumerate(images):
+            origins = np.broadcast_to(camera.origin(pose), (camera.pixel_count, 3))
+            dirs = camera.ray_directions(pose, pan)
+            t0 = time.perf_counter()
+            intersector.intersects_first(origins, dirs)
+            t1 = time.perf_counter()
+            capture = camera.capture(pose, pan)
+            cloud.add(capture.points_xyz_m, capture.colors_rgb, row_stride=camera.width_px)
+            t2 = time.perf_counter()
+            raw_s[i] = min(raw_s[i], t1 - t0)
+            pipe_s[i] = min(pipe_s[i], t2 - t1)
+            points[i] = len(capture)
+        voxels = len(cloud)
+
+    rays = len(images) * camera.pixel_count
+    raw_rate = rays / float(raw_s.sum())
+    pipe_rate = rays / float(pipe_s.sum())
+    return {
+        "camera_rays_per_s": round(pipe_rate),
+        "embree_raw_rays_per_s": round(raw_rate),
+        "camera_pipeline_over_raw": round(pipe_rate / raw_rate, 3),
+        "camera_points_per_image": round(float(points.mean())),
+        "camera_cloud_voxels": int(voxels),
+    }

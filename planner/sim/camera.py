@@ -1,0 +1,277 @@
+"""The robot's RGB-D camera (the paper's Kinect), rendered by ray casting the world mesh with Embree.
+
+The paper builds its 3D map from Kinect images taken at the observation viewpoints: depth range
+0.5-8 m, 57 degrees horizontal field of view, seven pan positions per viewpoint (Sec. II-C-2, III-C).
+This module produces those images as coloured points in the world frame: one ray per pixel is cast
+into the scene mesh with Embree (``trimesh.ray.ray_pyembree``), the first triangle hit gives the point
+(exact ray-plane intersection with that triangle) and its colour (the face's colour), and a pixel is
+kept only when its depth lies in ``[min_range_m, max_range_m]``. Depth is measured along the optical
+axis, as a Kinect reports it (not along the ray). Noise, lens distortion and the IR/RGB baseline are
+not simulated.
+
+Frames and conventions:
+
+- World frame: x east, y north, z up, metres (``planner.grid``).
+- Camera body frame C (right-handed): x along the optical axis, y to the image's left, z to the
+  image's top. At pan 0 and tilt 0, C is the robot's frame lifted to ``mount_height_m``: the camera
+  looks along the robot's heading (+x of the robot), z up. The optical centre sits above the robot's
+  centre (the mount's horizontal offset is ignored).
+- Orientation: ``world_R_C = Rz(theta + pan) @ Ry(-tilt)``. Pan turns the camera counter-clockwise
+  (seen from above) about +z; tilt pitches it, negative tilt looks down (the optical axis is
+  ``(cos tilt, 0, sin tilt)`` in the robot's frame before panning).
+- Pixels: ``(u, v)`` with u to the right (columns, 0..W-1) and v down (rows, 0..H-1), pixel centres at
+  ``+0.5``, principal point at the image centre, focal lengths ``fx = (W/2) / tan(hfov/2)`` and
+  ``fy = (H/2) / tan(vfov/2)``. Pixel ``(u, v)`` looks along ``(1, -(u + 0.5 - W/2)/fx,
+  -(v + 0.5 - H/2)/fy)`` in C. (The usual ROS optical frame has z forward, x right, y down:
+  ``x_opt = -y_C``, ``y_opt = -z_C``, ``z_opt = x_C``.)
+- An observation (:meth:`RgbdCamera.observe`) takes ``pan_positions`` images at pans
+  ``2 pi k / pan_positions`` for k = 0, 1, ..., starting at the robot's heading and turning
+  counter-clockwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from planner.params import Params
+from planner.sim.world import Pose2D
+
+
+@dataclass(frozen=True)
+class DepthCapture:
+    """The valid pixels of one RGB-D image, as coloured world points. Arrays are read-only.
+
+    Attributes:
+        points_xyz_m: (N, 3) float32 surface points, world frame, metres.
+        colors_rgb: (N, 3) uint8 colour of the face each point lies on.
+        face_index: (N,) int64 index into the mesh's faces of the face hit.
+        pixel_index: (N,) int64 row-major pixel ``v * width_px + u`` of each point.
+        origin_xyz_m: (3,) float64 optical centre, world frame, metres.
+        pose: the robot pose the image was taken from.
+        pan_rad: the camera's pan relative to the robot's heading.
+    """
+
+    points_xyz_m: np.ndarray
+    colors_rgb: np.ndarray
+    face_index: np.ndarray
+    pixel_index: np.ndarray
+    origin_xyz_m: np.ndarray
+    pose: Pose2D
+    pan_rad: float
+
+    def __len__(self) -> int:
+        return int(self.face_index.shape[0])
+
+
+class RgbdCamera:
+    """A pinhole RGB-D camera on a pan unit, rendering ``mesh`` with Embree.
+
+    The Embree intersector and the per-pixel ray directions are built once here; each capture only
+    rotates the directions (a yaw about z), casts, and keeps the hits within the depth range.
+
+    Args:
+        mesh: the world mesh, world frame, metres, per-face colours in ``mesh.visual.face_colors``.
+        width_px, height_px: image size.
+        hfov_rad, vfov_rad: horizontal and vertical fields of view, in (0, pi).
+        min_range_m, max_range_m: valid depth range along the optical axis, 0 <= min < max.
+        mount_height_m: height of the optical centre above the floor (z = 0).
+        tilt_rad: pitch, in [-pi/2, pi/2]; negative looks down.
+    Raises:
+        ValueError: for a bad argument, or when trimesh's ray backend is not Embree (embreex missing).
+    """
+
+    def __init__(
+        self,
+        mesh: trimesh.Trimesh,
+        width_px: int = 640,
+        height_px: int = 480,
+        hfov_rad: float = math.radians(57.0),
+        vfov_rad: float = math.radians(43.0),
+        min_range_m: float = 0.5,
+        max_range_m: float = 8.0,
+        mount_height_m: float = 1.1,
+        tilt_rad: float = 0.0,
+    ) -> None:
+        if (
+            int(width_px) != width_px
+            or width_px < 1
+            or int(height_px) != height_px
+            or height_px < 1
+        ):
+            raise ValueError(f"image size must be positive integers, got {width_px}x{height_px}")
+        for name, fov in (("hfov_rad", hfov_rad), ("vfov_rad", vfov_rad)):
+            if not (0.0 < fov < math.pi):
+                raise ValueError(f"{name} must be in (0, pi), got {fov}")
+        if not (0.0 <= min_range_m < max_range_m and math.isfinite(max_range_m)):
+            raise ValueError(
+                f"need 0 <= min_range_m < max_range_m, got {min_range_m}, {max_range_m}"
+            )
+        if not math.isfinite(mount_height_m):
+            raise ValueError(f"mount_height_m must be finite, got {mount_height_m}")
+        if not (-math.pi / 2 <= tilt_rad <= math.pi / 2):
+            raise ValueError(f"tilt_rad must be in [-pi/2, pi/2], got {tilt_rad}")
+        if len(mesh.faces) == 0:
+            raise ValueError("mesh has no faces")
+        intersector = mesh.ray
+        if not isinstance(intersector, trimesh.ray.ray_pyembree.RayMeshIntersector):
+            raise ValueError(
+                f"trimesh's ray backend is {type(intersector).__name__}, not Embree: install embreex"
+            )
+        self.mesh = mesh
+        self.width_px = int(width_px)
+        self.height_px = int(height_px)
+        self.hfov_rad = float(hfov_rad)
+        self.vfov_rad = float(vfov_rad)
+        self.min_range_m = float(min_range_m)
+        self.max_range_m = float(max_range_m)
+        self.mount_height_m = float(mount_height_m)
+        self.tilt_rad = float(tilt_rad)
+        self._intersector = intersector
+        # Build Embree's BVH now, not inside the first capture.
+        intersector.intersects_first(np.zeros((1, 3)), np.array([[1.0, 0.0, 0.0]]))
+
+        fx = (width_px / 2) / math.tan(hfov_rad / 2)
+        fy = (height_px / 2) / math.tan(vfov_rad / 2)
+        u = (np.arange(width_px) + 0.5 - width_px / 2) / fx
+        v = (np.arange(height_px) + 0.5 - height_px / 2) / fy
+        dirs_c = np.empty((height_px, width_px, 3), dtype=np.float64)
+        dirs_c[..., 0] = 1.0
+        dirs_c[..., 1] = -u[None, :]
+        dirs_c[..., 2] = -v[:, None]
+        dirs_c = dirs_c.reshape(-1, 3)
+        dirs_c /= np.linalg.norm(dirs_c, axis=1, keepdims=True)
+        # (P,) distance along each pixel's unit ray at which its depth (the optical-axis component)
+        # reaches the minimum and the maximum range.
+        self._min_dist_m = min_range_m / dirs_c[:, 0]
+        self._max_dist_m = max_range_m / dirs_c[:, 0]
+        # Tilt is fixed, so the rays are pitched once here, in the "yaw frame" Y = Rz(yaw)^T world.
+        # Each capture only yaws them; per-face quantities are yawed back instead (F << H*W).
+        ct, st = math.cos(tilt_rad), math.sin(tilt_rad)
+        pitched = np.empty_like(dirs_c)
+        pitched[:, 0] = ct * dirs_c[:, 0] - st * dirs_c[:, 2]
+        pitched[:, 1] = dirs_c[:, 1]
+        pitched[:, 2] = st * dirs_c[:, 0] + ct * dirs_c[:, 2]
+        self._dirs_yaw_frame = pitched.astype(np.float32)
+        #: (3, P) float64 the same, one contiguous row per axis for fast per-hit gathers.
+        self._dirs_yaw_frame_axes = np.ascontiguousarray(pitched.T)
+        # Per-face plane n . p = c (for the exact hit point) and colours.
+        # Per-face tables with one extra last entry standing for "no hit" (face index -1): a zero
+        # normal and a NaN plane offset make its distance NaN.
+        n_faces = len(mesh.faces)
+        normals = np.zeros((n_faces + 1, 3))
+        normals[:n_faces] = mesh.face_normals
+        #: (3, F+1) float64 face normals, one contiguous row per axis.
+        self._face_normal_axes = np.ascontiguousarray(normals.T)
+        #: (F+1,) float64 plane offsets n . p of each face.
+        self._face_offsets = np.full(n_faces + 1, np.nan)
+        self._face_offsets[:n_faces] = np.einsum(
+            "ij,ij->i", normals[:n_faces], mesh.triangles[:, 0, :]
+        )
+        #: (F+1, 3) uint8 face colours.
+        self._face_rgb = np.zeros((n_faces + 1, 3), dtype=np.uint8)
+        self._face_rgb[:n_faces] = np.asarray(mesh.visual.face_colors)[:, :3]
+
+    @classmethod
+    def from_params(cls, mesh: trimesh.Trimesh, params: Params) -> RgbdCamera:
+        """The camera of ``params`` (``camera_*`` and ``depth_*`` fields)."""
+        return cls(
+            mesh,
+            width_px=params.camera_width_px,
+            height_px=params.camera_height_px,
+            hfov_rad=math.radians(params.camera_hfov_deg),
+            vfov_rad=math.radians(params.camera_vfov_deg),
+            min_range_m=params.depth_min_range_m,
+            max_range_m=params.depth_max_range_m,
+            mount_height_m=params.camera_mount_height_m,
+            tilt_rad=math.radians(params.camera_tilt_deg),
+        )
+
+    @property
+    def pixel_count(self) -> int:
+        return self.width_px * self.height_px
+
+    def rotation(self, pose: Pose2D, pan_rad: float) -> np.ndarray:
+        """(3, 3) float64 ``world_R_C`` for the robot at ``pose`` with the camera at ``pan_rad``."""
+        yaw = pose.theta_rad + pan_rad
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        ct, st = math.cos(self.tilt_rad), math.sin(self.tilt_rad)
+        rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        ry = np.array([[ct, 0.0, -st], [0.0, 1.0, 0.0], [st, 0.0, ct]])
+        return rz @ ry
+
+    def ray_directions(self, pose: Pose2D, pan_rad: float) -> np.ndarray:
+        """(H*W, 3) float32 unit ray direction of every pixel (row-major), world frame."""
+        yaw = pose.theta_rad + pan_rad
+        c, s = np.float32(math.cos(yaw)), np.float32(math.sin(yaw))
+        p = self._dirs_yaw_frame
+        dirs = np.empty_like(p)
+        np.multiply(p[:, 0], c, out=dirs[:, 0])
+        dirs[:, 0] -= s * p[:, 1]
+        np.multiply(p[:, 0], s, out=dirs[:, 1])
+        dirs[:, 1] += c * p[:, 1]
+        dirs[:, 2] = p[:, 2]
+        return dirs
+
+    def origin(self, pose: Pose2D) -> np.ndarray:
+        """(3,) float64 optical centre for the robot at ``pose``, world frame, metres."""
+        return np.array([pose.x_m, pose.y_m, self.mount_height_m])
+
+    def capture(self, pose: Pose2D, pan_rad: float) -> DepthCapture:
+        """One RGB-D image from the robot at ``pose`` with the camera panned to ``pan_rad``.
+
+        Returns:
+            The pixels whose first hit lies within the depth range, in row-major pixel order.
+        """
+        origin = self.origin(pose)
+        dirs = self.ray_directions(pose, pan_rad)
+        # Face index per pixel; -1 (no hit) selects the extra last entry of the per-face tables.
+        face = self._intersector.intersects_first(np.broadcast_to(origin, dirs.shape), dirs).astype(
+            np.intp
+        )
+
+        # Exact distance along each ray to the plane of the face Embree reported:
+        # t = (c_f - n_f . o) / (n_f . d). With d = Rz(yaw) d_Y, n_f . d = (Rz^T n_f) . d_Y, so only
+        # the F face normals are rotated and the per-pixel directions come from the fixed table.
+        # Everything runs over all pixels with gathers from the small per-face tables only; a pixel
+        # without a hit gets a NaN distance, which the range test drops.
+        yaw = pose.theta_rad + pan_rad
+        c, s = math.cos(yaw), math.sin(yaw)
+        nx, ny, nz = self._face_normal_axes
+        plane_gap = self._face_offsets - (nx * origin[0] + ny * origin[1] + nz * origin[2])
+        dy0, dy1, dy2 = self._dirs_yaw_frame_axes
+        denom = (c * nx + s * ny).take(face)
+        denom *= dy0
+        denom += (c * ny - s * nx).take(face) * dy1
+        denom += nz.take(face) * dy2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dist = plane_gap.take(face) / denom
+        # Depth along the optical axis is dist * (optical-axis component of the ray): compare dist
+        # with the per-pixel distance bounds instead of forming the depth.
+        with np.errstate(invalid="ignore"):
+            ok = (dist >= self._min_dist_m) & (dist <= self._max_dist_m)
+        pix = np.flatnonzero(ok)
+        face, dist = face[ok], dist[ok]
+
+        points = dirs.take(pix, axis=0)
+        points *= dist.astype(np.float32)[:, None]
+        points += origin.astype(np.float32)
+        colors = self._face_rgb.take(face, axis=0)
+        face = face.astype(np.int64, copy=False)
+        for array in (points, colors, face, pix, origin):
+            array.flags.writeable = False
+        return DepthCapture(points, colors, face, pix, origin, pose, float(pan_rad))
+
+    def observe(self, pose: Pose2D, pan_positions: int) -> list[DepthCapture]:
+        """One observation: ``pan_positions`` images at pans ``2 pi k / pan_positions``, k = 0, 1, ...
+
+        Starts at the robot's heading (pan 0) and turns counter-clockwise (see the module docstring).
+        """
+        if int(pan_positions) != pan_positions or pan_positions < 1:
+            raise ValueError(f"pan_positions must be a positive integer, got {pan_positions}")
+        return [
+            self.capture(pose, 2.0 * math.pi * k / pan_positions) for k in range(int(pan_positions))
+        ]
