@@ -12,13 +12,16 @@ threshold th_c". Round by round:
 2. **End points and centres.** Pruning (:mod:`planner.core.skeleton`, step 4) turns the star at a
    room's centre into the end of the branch that enters the room, and leaves a branch end half a
    corridor width before a dead end; both are places from which a robot sees a room or a corridor's
-   end, so skeleton *end points* are candidates too. The template bank also cannot see every room: a
-   loop round a table has neither branch point nor end. Both rules apply only to connected components
-   (8-connected) of the round's free space that hold at least ``min_component_targets``
-   still-uncovered target cells: there, every end point is a candidate, and a component with neither
-   junction nor end point gets one at its *centre*: the skeleton pixel of greatest clearance (ties to
-   the one nearest the skeleton's centroid), or, when it has no skeleton, its free cell of greatest
-   clearance. So every room that still needs looking at gets a candidate.
+   end, so such skeleton *end points* are candidates too: ends in open space, whose clearance is the
+   highest of the skeleton within 3 cells (within 0.5 cell), on a traversable cell. Not the tip of a
+   spur fading into a corner (its clearance falls towards the tip) nor an end in a gap under a desk
+   (no room for the robot). The template bank also cannot see every room: a loop round a table has
+   neither branch point nor end. These rules apply only to connected components (8-connected) of the
+   round's free space that hold at least ``min_component_targets`` still-uncovered target cells:
+   there, every such end point is a candidate, and a component with neither junction nor candidate
+   end gets one at its *centre*: the skeleton pixel of greatest clearance (ties to the one nearest
+   the skeleton's centroid), or, when it has no skeleton, its free cell of greatest clearance. So
+   every room that still needs looking at gets a candidate.
 3. **Snap.** Each point moves to the nearest ``traversable`` cell (the caller's free space inflated by
    the robot radius); a point with none within ``snap_distance_m`` is dropped, and a cell already a
    candidate is not added twice.
@@ -52,6 +55,11 @@ from planner.grid import OccupancyGrid
 CoverFunction = Callable[[np.ndarray], list[np.ndarray]]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
+
+#: An end point is a candidate only if no skeleton pixel within this many cells has a clearance more
+#: than _END_CLEARANCE_SLACK_PX above its own (module docstring, step 2).
+_END_WINDOW_PX = 3
+_END_CLEARANCE_SLACK_PX = 0.5
 
 
 @dataclass(frozen=True)
@@ -167,7 +175,7 @@ def observation_candidates(
         junctions = detect_junctions(skeleton, merge_distance_px=merge_distance_m / res)
         uncovered_target = target_mask & ~covered.reshape(spec.shape)
         ends, centres = _ends_and_centres(
-            space, skeleton, junctions, uncovered_target, min_component_targets
+            space, skeleton, junctions, uncovered_target, traversable, min_component_targets
         )
         points = np.concatenate([junctions, ends, centres]).astype(np.int64)
         point_kind = ["junction"] * len(junctions) + ["end"] * len(ends) + ["centre"] * len(centres)
@@ -220,6 +228,7 @@ def _ends_and_centres(
     skeleton: np.ndarray,
     junctions: np.ndarray,
     uncovered_target: np.ndarray,
+    traversable: np.ndarray,
     min_targets: int,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(E, 2) end points and (C, 2) centres, int64 ``(row, col)``, of the components in need (step 2)."""
@@ -230,7 +239,12 @@ def _ends_and_centres(
     need = np.bincount(labels[uncovered_target], minlength=n + 1) >= min_targets
     need[0] = False
     _, _, count = neighbourhood_tables()
+    clearance = free_space_clearance_px(space)
+    # An end in open space has the highest clearance of the skeleton around it; a spur tip fading
+    # into a corner does not.
+    around = ndimage.maximum_filter(np.where(skeleton, clearance, 0.0), size=2 * _END_WINDOW_PX + 1)
     is_end = skeleton & (count[neighbour_code(skeleton)] == 1) & need[labels]
+    is_end &= traversable & (clearance >= around - _END_CLEARANCE_SLACK_PX)
     ends = np.argwhere(is_end).astype(np.int64)
     need[labels[is_end]] = False
     if junctions.size:
@@ -238,7 +252,6 @@ def _ends_and_centres(
     wanted = np.flatnonzero(need)
     if wanted.size == 0:
         return ends, none
-    clearance = free_space_clearance_px(space)
     boxes = ndimage.find_objects(labels)
     centres = []
     for lab in wanted:

@@ -103,20 +103,17 @@ def reduce_instance(
     if not np.all(universe[1:] > universe[:-1]):
         universe = np.unique(universe)
     n_sets = len(sets)
-    rows, cols = [], []
+    locate = _locator(universe)
+    hits: list[np.ndarray] = []
     for j, members in enumerate(sets):
         members = np.asarray(members)
         if members.ndim != 1 or (members.size and not np.issubdtype(members.dtype, np.integer)):
             raise ValueError(
                 f"sets[{j}] must be a 1-D integer array, got shape {members.shape} dtype {members.dtype}"
             )
-        if members.size == 0 or universe.size == 0:
-            continue
-        hit = _positions_in(universe, members.astype(np.int64))
-        rows.append(np.full(hit.size, j, dtype=np.int64))
-        cols.append(hit)
-    row = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
-    col = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
+        hits.append(locate(members.astype(np.int64)) if members.size else np.zeros(0, np.int64))
+    row = np.repeat(np.arange(n_sets, dtype=np.int64), [h.size for h in hits])
+    col = np.concatenate(hits) if hits else np.zeros(0, dtype=np.int64)
 
     is_coverable = np.zeros(universe.size, dtype=bool)
     is_coverable[col] = True
@@ -134,8 +131,13 @@ def reduce_instance(
             empty, np.zeros(0, dtype=np.int64), int(required), 0, int(universe.size)
         )
     # Class of an element = the exact list of sets containing it (a row of membership bits).
-    elem = np.searchsorted(coverable, col)
-    first, inverse, weights = _group_equal_rows(_membership_bits(elem, row, n_cov, n_sets))
+    elem_of = np.cumsum(is_coverable) - 1
+    elem = elem_of[col]
+    bits = np.zeros((n_cov, (n_sets + 63) // 64), dtype=np.uint64)
+    for j, h in enumerate(hits):
+        # a set's positions are distinct, so a plain fancy-indexed OR is exact
+        bits[elem_of[h], j // 64] |= np.uint64(1) << np.uint64(j % 64)
+    first, inverse, weights = _group_equal_rows(bits)
     # Incidence of classes: keep the pairs of each class's first element only.
     is_first = np.zeros(n_cov, dtype=bool)
     is_first[first] = True
@@ -153,23 +155,34 @@ def reduce_instance(
     )
 
 
-def _positions_in(sorted_universe: np.ndarray, members: np.ndarray) -> np.ndarray:
-    """Distinct positions in ``sorted_universe`` of the members that belong to it."""
-    pos = np.searchsorted(sorted_universe, members)
-    inside = pos < sorted_universe.size
-    pos, members = pos[inside], members[inside]
-    pos = pos[sorted_universe[pos] == members]
+def _locator(universe: np.ndarray):
+    """A function mapping element ids to their distinct positions in the sorted ``universe``.
+
+    Ids that are not in the universe are dropped. Dense id ranges (grid cell indices) use a lookup
+    table; others binary search.
+    """
+    if universe.size and universe[0] >= 0 and universe[-1] < max(1 << 22, 8 * universe.size):
+        table = np.full(int(universe[-1]) + 1, -1, dtype=np.int64)
+        table[universe] = np.arange(universe.size)
+
+        def locate(members: np.ndarray) -> np.ndarray:
+            members = members[(members >= 0) & (members < table.size)]
+            return _distinct(table[members][table[members] >= 0])
+
+        return locate
+
+    def search(members: np.ndarray) -> np.ndarray:
+        pos = np.searchsorted(universe, members)
+        inside = pos < universe.size
+        pos, members = pos[inside], members[inside]
+        return _distinct(pos[universe[pos] == members])
+
+    return search
+
+
+def _distinct(pos: np.ndarray) -> np.ndarray:
     # Coverage sets arrive sorted and distinct; only sort when they are not.
     return pos if np.all(pos[1:] > pos[:-1]) else np.unique(pos)
-
-
-def _membership_bits(elem: np.ndarray, row: np.ndarray, n_elem: int, n_sets: int) -> np.ndarray:
-    """(n_elem, W) uint64: bit ``j % 64`` of word ``j // 64`` of row e is set iff set j holds e."""
-    bits = np.zeros((n_elem, (n_sets + 63) // 64), dtype=np.uint64)
-    np.bitwise_or.at(
-        bits, (elem, row // 64), np.left_shift(np.uint64(1), (row % 64).astype(np.uint64))
-    )
-    return bits
 
 
 def _group_equal_rows(bits: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
