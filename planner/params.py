@@ -47,10 +47,10 @@ class Params(BaseModel):
         0.85, gt=0.0, le=5.0, description="Log-odds added to the cell a LIDAR beam ends in."
     )
     lidar_logodds_miss: float = Field(
-        0.4,
+        0.7,
         gt=0.0,
         le=5.0,
-        description="Log-odds subtracted from each cell a LIDAR beam passes through.",
+        description="Log-odds subtracted from each cell a LIDAR beam passes through; the default makes one pass enough to call a cell free.",
     )
     map_logodds_clamp: float = Field(
         5.0,
@@ -212,6 +212,11 @@ class Params(BaseModel):
         ge=0,
         le=100000,
         description="A planned viewpoint that would now see fewer unobserved informative cells is dropped (III-B).",
+    )
+
+    route_exploration_last: bool = Field(
+        True,
+        description="Order V = V_e ∪ V_o as an open path that ends at V_e, so known viewpoints are visited before the robot leaves known space (III-B; the paper does not fix the path's end).",
     )
 
     # --- mission ending (Sec. IV) -----------------------------------------------------------------

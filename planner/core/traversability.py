@@ -107,3 +107,23 @@ def snap_to_traversable(
     if d2[best] > max_distance_cells**2 + 1e-9:
         return None
     return np.array([rr[best], cc[best]], dtype=np.int64)
+
+
+def reachable_mask(traversable: np.ndarray, source_rc: np.ndarray) -> np.ndarray:
+    """Traversable cells connected to ``source_rc`` (the robot's cell).
+
+    The grid graph of :mod:`planner.core.paths` allows a diagonal step only when both orthogonal cells
+    are traversable, so its connected components are exactly the 4-connected components of the mask.
+
+    Args:
+        traversable: (rows, cols) bool.
+        source_rc: (2,) int ``(row, col)``; if it is not traversable nothing is reachable.
+    Returns:
+        (rows, cols) bool.
+    """
+    mask = np.asarray(traversable, dtype=bool)
+    r, c = (int(v) for v in np.asarray(source_rc).reshape(2))
+    if not (0 <= r < mask.shape[0] and 0 <= c < mask.shape[1]) or not mask[r, c]:
+        return np.zeros(mask.shape, dtype=bool)
+    labels, _ = ndimage.label(mask, structure=ndimage.generate_binary_structure(2, 1))
+    return labels == labels[r, c]

@@ -39,7 +39,9 @@ class Stat:
     @classmethod
     def of(cls, values: list[float]) -> Stat:
         return cls(
-            statistics.fmean(values), statistics.pstdev(values) if len(values) > 1 else 0.0, len(values)
+            statistics.fmean(values),
+            statistics.pstdev(values) if len(values) > 1 else 0.0,
+            len(values),
         )
 
 
@@ -62,7 +64,8 @@ class ComparisonTable:
         rows = {}
         for key, _, _ in ROWS:
             rows[key] = {
-                s: {"mean": self.stat(s, key).mean, "std": self.stat(s, key).std} for s in STRATEGIES
+                s: {"mean": self.stat(s, key).mean, "std": self.stat(s, key).std}
+                for s in STRATEGIES
             }
         out = {
             "world": self.world,
@@ -104,7 +107,7 @@ class ComparisonTable:
         ]
         for i, (key, label, unit) in enumerate(ROWS):
             a, b = self.stat("integrated", key), self.stat("separate", key)
-            digits = 1 if i else 1
+            digits = 1
             ratio = "" if i == 0 else f"{self.ratio(key):.2f}"
             row = f"| {label} | {a.mean:.{digits}f} ± {a.std:.{digits}f}{unit} | {b.mean:.{digits}f} ± {b.std:.{digits}f}{unit} | {ratio} |"
             if paper:

@@ -18,8 +18,9 @@ from scipy.spatial import cKDTree
 SAMPLES_PER_M2 = 2500.0
 
 
-def informative_surface_samples(vertices: np.ndarray, faces: np.ndarray, face_normals: np.ndarray,
-                                informative_faces: np.ndarray) -> np.ndarray:
+def informative_surface_samples(
+    vertices: np.ndarray, faces: np.ndarray, face_normals: np.ndarray, informative_faces: np.ndarray
+) -> np.ndarray:
     """Points spread evenly over the visible informative faces of a mesh.
 
     Args:
@@ -51,7 +52,9 @@ def informative_surface_samples(vertices: np.ndarray, faces: np.ndarray, face_no
     return np.concatenate(samples)
 
 
-def surface_coverage(samples_xyz_m: np.ndarray, cloud_xyz_m: np.ndarray, voxel_size_m: float) -> float:
+def surface_coverage(
+    samples_xyz_m: np.ndarray, cloud_xyz_m: np.ndarray, voxel_size_m: float
+) -> float:
     """Share (0-1) of ``samples_xyz_m`` (S, 3) with a cloud point (N, 3) within 1.5 voxel sizes."""
     if len(samples_xyz_m) == 0:
         return 0.0

@@ -1,0 +1,65 @@
+"""Mission benchmarks: one full replan on env_a, and a whole headless mission against real time.
+
+- ``replan_s_env_a``: one viewpoint generation and route (informative region, candidates, GHEC,
+  pairwise path lengths, 2-opt + Or-opt) on the complete map of env_a (its ground truth stands in for
+  a fully explored robot map here; this is a benchmark input, not something a mission does).
+- ``mission_realtime_factor_env_a``: an integrated env_a mission with the full 640x480 camera,
+  ``total_time_s / wall_time_s`` (the issue asks for at least 100). ``--quick`` runs env_b instead.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from planner.core.paths import GridGraph, pairwise_path_lengths
+from planner.core.tour import plan_route
+from planner.core.traversability import snap_to_traversable, traversable_mask
+from planner.core.viewpoints import plan_observation_viewpoints
+from planner.mission.session import Session
+from planner.params import Params
+from planner.sim.ground_truth import ground_truth_grid
+from planner.sim.loaders import load_world, resolve_start
+
+
+def full_replan_s(world_name: str, params: Params, repeats: int) -> tuple[float, int]:
+    world = load_world(world_name)
+    grid = ground_truth_grid(world, params.grid_resolution_m, params.lidar_height_m)
+    start = resolve_start(world, grid, params.robot_radius_m)
+    best = np.inf
+    count = 0
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        traversable = traversable_mask(grid, params.robot_radius_m)
+        plan = plan_observation_viewpoints(
+            grid, np.zeros(grid.spec.shape, bool), traversable, params, np.random.default_rng(i)
+        )
+        graph = GridGraph(traversable, grid.spec)
+        robot_rc = snap_to_traversable(
+            traversable, grid.spec.world_to_cell(np.array([start.x_m, start.y_m])), 20
+        )
+        points = np.vstack([robot_rc[None, :], grid.spec.world_to_cell(plan.viewpoints_xy_m)])
+        plan_route(pairwise_path_lengths(graph, points))
+        best = min(best, time.perf_counter() - t0)
+        count = len(plan.viewpoints_xy_m)
+    return float(best), count
+
+
+def run(quick: bool) -> dict:
+    params = Params()
+    replan_s, viewpoints = full_replan_s("env_a", params, 1 if quick else 3)
+    world_name = "env_b" if quick else "env_a"
+    session = Session()
+    session.reset(load_world(world_name), params, 0, "integrated")
+    t0 = time.perf_counter()
+    snap = session.run()
+    wall = time.perf_counter() - t0
+    return {
+        "replan_s_env_a": round(replan_s, 4),
+        "replan_viewpoints_env_a": viewpoints,
+        f"mission_realtime_factor_{world_name}": round(snap.metrics.t_s / wall, 1),
+        f"mission_wall_s_{world_name}": round(wall, 2),
+        f"mission_total_time_s_{world_name}": round(snap.metrics.t_s, 1),
+        f"mission_status_{world_name}": snap.status,
+    }

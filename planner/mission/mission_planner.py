@@ -1,0 +1,632 @@
+"""The robot's side of a mission: what it knows, what it plans, and the event loop of Sec. III.
+
+:class:`MissionPlanner` holds only what the robot itself has built from its sensors: the log-odds
+occupancy map (from LIDAR scans), the voxel cloud (from RGB-D images), the informative cells already
+observed, and its plans (observation viewpoints V_o, exploration viewpoint V_e, the route V). It acts
+through a :class:`planner.sim.simulator.RobotBody`, which exposes sensors and motion and nothing of
+the ground truth.
+
+One :meth:`MissionPlanner.advance` runs the loop of Sec. III until the next planner event:
+
+1. classify the map; the traversable mask is the free space inflated by the robot's radius (III-B);
+2. choose V_e, the closest reachable frontier cluster (III-A);
+3. ask the strategy whether to generate viewpoints now (th_f, or the map is complete; III-B);
+   generation covers only informative cells not yet observed;
+4. re-route V = V_e ∪ V_o (2-opt + Or-opt over A*/Dijkstra path lengths) when new V_o appeared or V_e
+   moved more than th_t; otherwise V_e is updated in place;
+5. drive to the route's first target, scanning every ``lidar_scan_spacing_m``; while heading for V_e,
+   stop every ``exploration_recheck_distance_m`` to re-choose V_e; at an observation viewpoint take
+   ``camera_pan_positions`` RGB-D images, add them to the cloud and mark what they covered.
+
+Events: "replan" (viewpoints generated or route re-planned), "explore" (V_e re-chosen on the way),
+"target_reached" (V_e reached), "observation", "end".
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.core.coverage import CoverageModel, SensorModel
+from planner.core.frontiers import ExplorationChoice, FrontierMemory, choose_exploration_target
+from planner.core.informative import informative_region
+from planner.core.paths import GridGraph, pairwise_path_lengths, smooth_path
+from planner.core.tour import plan_route
+from planner.core.traversability import reachable_mask, snap_to_traversable, traversable_mask
+from planner.core.viewpoints import ViewpointPlan, plan_observation_viewpoints
+from planner.grid import GridSpec, OccupancyGrid
+from planner.mapping.cloud import VoxelCloud
+from planner.mapping.occupancy import LogOddsMap
+from planner.mission.snapshot import (
+    EMPTY_XY,
+    HistorySample,
+    Layers,
+    Metrics,
+    Snapshot,
+    TimelineEvent,
+    frozen,
+)
+from planner.mission.strategies import GenerationState, IntegratedStrategy, SeparateStrategy
+from planner.params import Params
+from planner.sim.lidar import LidarScan
+
+#: A target closer than this to the robot counts as reached, metres.
+REACHED_TOLERANCE_M = 0.15
+#: Guard against a loop that neither drives nor returns (each iteration either drives or returns).
+MAX_ITERATIONS_PER_STEP = 200
+#: Generations beyond this on a complete map end the mission (a safety net; never reached in tests).
+MAX_TOPUP_GENERATIONS = 20
+
+
+@dataclass(frozen=True)
+class Target:
+    """One entry of the route V: an observation viewpoint or the exploration viewpoint."""
+
+    kind: str  # "observation" | "exploration"
+    xy_m: tuple[float, float]
+
+
+class MissionPlanner:
+    """The robot's knowledge and plans; see the module docstring for the loop."""
+
+    def __init__(
+        self,
+        spec: GridSpec,
+        params: Params,
+        strategy: IntegratedStrategy | SeparateStrategy,
+        rng: np.random.Generator,
+    ) -> None:
+        self.spec = spec
+        self.params = params
+        self._pending_params: Params | None = None
+        self.strategy = strategy
+        self.rng = rng
+        self.map = LogOddsMap.from_params(spec, params)
+        self.cloud = VoxelCloud(params.cloud_voxel_size_m)
+        self.observed = np.zeros(spec.shape, dtype=bool)
+        self.route: list[Target] = []
+        self.visited: list[tuple[float, float]] = []
+        self.reached: list[dict] = []
+        self.memory = FrontierMemory()
+        self.choice: ExplorationChoice | None = None
+        self.exploration_done = False
+        self.frontier_check_due = True
+        self.route_target_ve: np.ndarray | None = None  # V_e when the route was last planned
+        self.route_dirty = False
+        self.generations = 0
+        self.topups = 0
+        self.free_at_generation_m2 = 0.0
+        self.generated_on_complete_map = False
+        self.plan: ViewpointPlan | None = None
+        self.path_xy_m = EMPTY_XY
+        self.last_scan: LidarScan | None = None
+        self.replans = 0
+        self.status = "running"
+        self.status_reason = ""
+        self.history: list[HistorySample] = []
+        self.timeline: list[TimelineEvent] = []
+        self.compute_s: dict[str, float] = defaultdict(float)
+        self.step_index = 0
+        self.last_progress_t_s = 0.0
+        self._progress_key = (-1, -1)
+        self._map_version = 0
+        self._cache_version = -1
+        self._grid: OccupancyGrid | None = None
+        self._traversable: np.ndarray | None = None
+        self._graph: GridGraph | None = None
+        self._region_version = -1
+        self._region_mask: np.ndarray | None = None
+
+    # --- parameters and notes --------------------------------------------------------------------
+    def set_params(self, params: Params) -> None:
+        """Queue new parameters; they take effect at the next replan (Sec. III-B re-planning)."""
+        self._pending_params = params
+
+    def note(self, kind: str, text: str, t_s: float | None = None) -> None:
+        t = self.history[-1].t_s if t_s is None and self.history else (t_s or 0.0)
+        self.timeline.append(TimelineEvent(float(t), self.step_index, kind, text))
+
+    # --- the loop --------------------------------------------------------------------------------
+    def begin(self, body) -> None:
+        """Take the first scan where the robot stands."""
+        self._integrate(body.scan())
+        self._record(body)
+        self.note(
+            "start",
+            f"{self.strategy.name} mission from ({body.pose.x_m:.2f}, {body.pose.y_m:.2f})",
+            0.0,
+        )
+
+    def advance(self, body) -> str:
+        """Run the loop until the next planner event; returns the event's name."""
+        self.step_index += 1
+        event = self._advance(body)
+        self._record(body)
+        return event
+
+    def _advance(self, body) -> str:
+        p = self.params
+        for _ in range(MAX_ITERATIONS_PER_STEP):
+            if body.t_s >= p.mission_time_limit_s:
+                return self._end(
+                    "timeout",
+                    f"simulated time {body.t_s:.0f} s reached the cap of {p.mission_time_limit_s:.0f} s",
+                    body,
+                )
+            if body.t_s - self.last_progress_t_s > p.stuck_time_s:
+                return self._end(
+                    "stuck",
+                    f"no new map cells or observed cells for {body.t_s - self.last_progress_t_s:.0f} s "
+                    f"(cap {p.stuck_time_s:.0f} s)",
+                    body,
+                )
+            grid, traversable, graph = self._maps()
+            robot_rc = self._robot_cell(body, traversable)
+
+            if self.frontier_check_due:
+                self._choose_exploration(grid, graph, body)
+            replanned = self._maybe_generate(grid, traversable, body)
+            replanned |= self._maybe_reroute(graph, robot_rc, body)
+            if replanned:
+                self.replans += 1
+                return "replan"
+
+            if not self.route:
+                if not self.exploration_done:
+                    # V_e exists but is not in the route: the re-route above puts it there.
+                    self.route_dirty = True
+                    continue
+                return self._finish_or_top_up(grid, traversable, body)
+
+            target = self.route[0]
+            if target.kind == "observation" and not self._worth_visiting(target, grid):
+                self.route.pop(0)
+                self.note(
+                    "drop",
+                    f"viewpoint ({target.xy_m[0]:.2f}, {target.xy_m[1]:.2f}) would add too little now",
+                )
+                continue
+            target_rc = self.spec.world_to_cell(np.array(target.xy_m))
+            if robot_rc is None:
+                return self._end(
+                    "stuck",
+                    f"the robot at ({body.pose.x_m:.2f}, {body.pose.y_m:.2f}) has no traversable cell nearby",
+                    body,
+                )
+            t0 = time.perf_counter()
+            cells = graph.path_cells(robot_rc, target_rc) if traversable[tuple(target_rc)] else None
+            path = (
+                None if cells is None else self.spec.cell_to_world(smooth_path(traversable, cells))
+            )
+            self.compute_s["route"] += time.perf_counter() - t0
+            if path is None:
+                self.route.pop(0)
+                self.note(
+                    "drop",
+                    f"{target.kind} target ({target.xy_m[0]:.2f}, {target.xy_m[1]:.2f}): no path from the robot",
+                )
+                if target.kind == "exploration":
+                    self.frontier_check_due = True
+                continue
+            path = np.vstack([[body.pose.x_m, body.pose.y_m], path])
+            self.path_xy_m = frozen(path)
+            limit = p.exploration_recheck_distance_m if target.kind == "exploration" else np.inf
+            result = body.drive(
+                path,
+                max_distance_m=limit,
+                on_scan=lambda scan, path=path: self._on_scan(scan, path),
+            )
+            if not result.reached:
+                if target.kind == "exploration":
+                    grid, _, graph = self._maps()
+                    self._choose_exploration(grid, graph, body)
+                    return "explore"
+                continue  # the path was blocked by something new: plan it again
+            self.route.pop(0)
+            self.path_xy_m = EMPTY_XY
+            if target.kind == "observation":
+                self._observe(body, target)
+                self.frontier_check_due = True
+                return "observation"
+            self.reached.append(
+                {"kind": "exploration", "x_m": body.pose.x_m, "y_m": body.pose.y_m, "t_s": body.t_s}
+            )
+            self.frontier_check_due = True
+            return "target_reached"
+        return self._end(
+            "stuck", f"no event after {MAX_ITERATIONS_PER_STEP} planning iterations", body
+        )
+
+    # --- pieces of the loop ----------------------------------------------------------------------
+    def _maps(self) -> tuple[OccupancyGrid, np.ndarray, GridGraph]:
+        if self._cache_version != self._map_version:
+            t0 = time.perf_counter()
+            p = self.params
+            self._grid = self.map.classify(p.map_occupied_probability, p.map_free_probability)
+            self._traversable = traversable_mask(self._grid, p.robot_radius_m)
+            self._graph = GridGraph(self._traversable, self.spec)
+            self._cache_version = self._map_version
+            self.compute_s["mapping"] += time.perf_counter() - t0
+        assert self._grid is not None and self._traversable is not None and self._graph is not None
+        return self._grid, self._traversable, self._graph
+
+    def _robot_cell(self, body, traversable: np.ndarray) -> np.ndarray | None:
+        rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
+        snap_cells = self.params.frontier_snap_distance_m / self.spec.resolution_m
+        return snap_to_traversable(traversable, rc, snap_cells)
+
+    def _choose_exploration(self, grid: OccupancyGrid, graph: GridGraph, body) -> None:
+        p = self.params
+        t0 = time.perf_counter()
+        rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
+        choice = choose_exploration_target(
+            grid,
+            graph,
+            rc,
+            self.memory,
+            cluster_distance_m=p.frontier_cluster_distance_m,
+            min_cluster_size=p.frontier_min_cluster_size,
+            snap_distance_m=p.frontier_snap_distance_m,
+            robot_radius_m=p.robot_radius_m,
+        )
+        self.compute_s["frontiers"] += time.perf_counter() - t0
+        before = set(id(e) for e in self.memory.entries)
+        for entry in choice.memory.entries:
+            if id(entry) not in before:
+                self.note("frontier", f"set aside: {entry.reason}", body.t_s)
+        for entry in choice.released:
+            self.note("frontier", f"tried again (map changed): {entry.reason}", body.t_s)
+        self.memory = choice.memory
+        self.choice = choice
+        self.frontier_check_due = False
+        was_done = self.exploration_done
+        self.exploration_done = choice.target_xy_m is None
+        if self.exploration_done and not was_done:
+            self.note("explored", f"no reachable frontier left: {choice.reason}", body.t_s)
+        ve = [t for t in self.route if t.kind == "exploration"]
+        if self.exploration_done:
+            self.route = [t for t in self.route if t.kind != "exploration"]
+            return
+        new = Target("exploration", (float(choice.target_xy_m[0]), float(choice.target_xy_m[1])))
+        moved_far = self.route_target_ve is None or (
+            np.hypot(*(np.asarray(new.xy_m) - self.route_target_ve)) > p.replan_target_shift_m
+        )
+        if not ve:
+            # V_e was reached (or dropped): the new one takes its place at the front, unless it moved
+            # more than th_t from the V_e the route was planned with (III-B).
+            self.route.insert(0, new)
+            self.route_dirty |= moved_far
+        elif self.route_target_ve is None or (
+            np.hypot(*(np.asarray(new.xy_m) - self.route_target_ve)) > p.replan_target_shift_m
+        ):
+            self.route_dirty = True
+            self.route = [new if t.kind == "exploration" else t for t in self.route]
+        else:
+            self.route = [new if t.kind == "exploration" else t for t in self.route]
+
+    def _generation_state(self, grid: OccupancyGrid) -> GenerationState:
+        return GenerationState(
+            known_free_m2=grid.free_area_m2(),
+            free_at_last_generation_m2=self.free_at_generation_m2,
+            generations=self.generations,
+            exploration_done=self.exploration_done,
+            generated_on_complete_map=self.generated_on_complete_map,
+            observation_targets_left=sum(t.kind == "observation" for t in self.route),
+        )
+
+    def _maybe_generate(
+        self, grid: OccupancyGrid, traversable: np.ndarray, body, force: bool = False
+    ) -> bool:
+        state = self._generation_state(grid)
+        if not force and not self.strategy.should_generate(state, self.params):
+            return False
+        if self._pending_params is not None:
+            self.params = self._pending_params
+            self._pending_params = None
+            self.note("params", "new parameters in effect", body.t_s)
+        t0 = time.perf_counter()
+        robot_rc = self._robot_cell(body, traversable)
+        reachable = (
+            reachable_mask(traversable, robot_rc)
+            if robot_rc is not None
+            else np.zeros_like(traversable)
+        )
+        # th_c is a share of the whole informative region of the current map (II-C-1); cells already
+        # observed count, so a generation only has to cover what is still missing of that share.
+        mask = self.informative_mask(grid)
+        n_all = int(np.count_nonzero(mask))
+        n_observed = int(np.count_nonzero(mask & self.observed))
+        needed = (self.params.coverage_threshold * n_all - n_observed) / max(n_all - n_observed, 1)
+        self.generations += 1
+        self.free_at_generation_m2 = state.known_free_m2
+        self.generated_on_complete_map |= self.exploration_done
+        if needed <= 0:
+            self.note(
+                "viewpoints",
+                f"generation {self.generations}: coverage already at th_c, none needed",
+                body.t_s,
+            )
+            return False
+        gen_params = self.params.with_updates({"coverage_threshold": min(1.0, needed)})
+        plan = plan_observation_viewpoints(grid, self.observed, reachable, gen_params, self.rng)
+        self.compute_s["viewpoints"] += time.perf_counter() - t0
+        self.plan = plan
+        keep = [t for t in self.route if t.kind == "exploration"]
+        self.route = keep + [
+            Target("observation", (float(x), float(y))) for x, y in plan.viewpoints_xy_m
+        ]
+        self.route_dirty = True
+        self.note(
+            "viewpoints",
+            f"generation {self.generations} (to cover {min(1.0, needed):.3f} of {n_all - n_observed} unobserved cells): {plan.summary}",
+            body.t_s,
+        )
+        return True
+
+    def _maybe_reroute(self, graph: GridGraph, robot_rc: np.ndarray | None, body) -> bool:
+        if not self.route_dirty:
+            return False
+        self.route_dirty = False
+        if (
+            self.choice is not None
+            and self.choice.target_xy_m is not None
+            and not self.exploration_done
+        ):
+            if not any(t.kind == "exploration" for t in self.route):
+                ve = self.choice.target_xy_m
+                self.route.insert(0, Target("exploration", (float(ve[0]), float(ve[1]))))
+        if robot_rc is None or not self.route:
+            return bool(self.route)
+        t0 = time.perf_counter()
+        points = np.vstack(
+            [robot_rc[None, :], self.spec.world_to_cell(np.array([t.xy_m for t in self.route]))]
+        )
+        dist = pairwise_path_lengths(graph, points)
+        ve_index = [i + 1 for i, t in enumerate(self.route) if t.kind == "exploration"]
+        if ve_index and self.params.route_exploration_last and len(self.route) > 1:
+            # Ending at V_e: a constant larger than any open path on every edge at V_e makes each
+            # visit of V_e in the middle cost two constants and at the end one, so the optimum ends
+            # there; the constant is the same for every order ending at V_e, so it changes nothing else.
+            finite = dist[np.isfinite(dist)]
+            big = 10.0 * (float(finite.sum()) + 1.0)
+            k = ve_index[0]
+            dist = dist.copy()
+            dist[k, :] += big
+            dist[:, k] += big
+            dist[k, k] = 0.0
+        result = plan_route(dist)
+        dropped = [self.route[i - 1] for i, _ in result.dropped]
+        for t in dropped:
+            self.note(
+                "drop",
+                f"{t.kind} target ({t.xy_m[0]:.2f}, {t.xy_m[1]:.2f}) unreachable: {dict(result.dropped)}",
+            )
+        self.route = [self.route[i - 1] for i in result.order]
+        ve = [t for t in self.route if t.kind == "exploration"]
+        self.route_target_ve = np.asarray(ve[0].xy_m) if ve else None
+        self.compute_s["route"] += time.perf_counter() - t0
+        self.note("route", f"route of {len(self.route)} targets", body.t_s)
+        return True
+
+    def _worth_visiting(self, target: Target, grid: OccupancyGrid) -> bool:
+        if self.params.observation_min_new_cells == 0:
+            return True
+        t0 = time.perf_counter()
+        region = informative_region(grid, self.params.informative_distance_m, self.observed)
+        gain = len(
+            CoverageModel(grid, region, SensorModel.from_params(self.params)).covered(
+                np.array(target.xy_m)
+            )
+        )
+        self.compute_s["viewpoints"] += time.perf_counter() - t0
+        return gain >= self.params.observation_min_new_cells
+
+    def _finish_or_top_up(self, grid: OccupancyGrid, traversable: np.ndarray, body) -> str:
+        coverage = self.informative_coverage(grid)
+        th = self.params.coverage_threshold
+        if coverage >= th:
+            return self._end(
+                "complete",
+                f"no reachable frontier remains and informative coverage {coverage:.3f} >= {th:.2f}",
+                body,
+            )
+        if self.topups < MAX_TOPUP_GENERATIONS:
+            self.topups += 1
+            self._maybe_generate(grid, traversable, body, force=True)
+            self._maybe_reroute(self._maps()[2], self._robot_cell(body, traversable), body)
+            if self.route:
+                self.replans += 1
+                return "replan"
+        return self._end(
+            "complete",
+            f"no reachable frontier remains and no reachable viewpoint can add coverage "
+            f"(informative coverage {coverage:.3f} < {th:.2f})",
+            body,
+        )
+
+    def _on_scan(self, scan: LidarScan, path: np.ndarray) -> bool:
+        """Integrate a scan taken on the way; False stops the drive when the path is now blocked."""
+        self._integrate(scan)
+        if not scan.hit.any():
+            return True
+        # Centres of the cells the beams ended in (an end point lies on its cell's edge), the same
+        # centre-to-centre rule as the traversable mask.
+        ends = scan.endpoints_xy_m()[scan.hit] + 1e-6 * scan.directions_xy()[scan.hit]
+        hits = self.spec.cell_to_world(self.spec.world_to_cell(ends))
+        # A wall newly seen within the robot's radius of the path ahead (log-odds can turn a free
+        # cell occupied) means the path must be planned again.
+        return not _near_polyline(hits, path, self.params.robot_radius_m)
+
+    def _integrate(self, scan: LidarScan) -> None:
+        t0 = time.perf_counter()
+        self.map.integrate(scan)
+        self.last_scan = scan
+        self._map_version += 1
+        self.compute_s["mapping"] += time.perf_counter() - t0
+
+    def _observe(self, body, target: Target) -> None:
+        t0 = time.perf_counter()
+        captures = body.capture()
+        for cap in captures:
+            self.cloud.add(cap.points_xyz_m, cap.colors_rgb)
+        self.compute_s["camera"] += time.perf_counter() - t0
+        grid, _, _ = self._maps()
+        region = informative_region(grid, self.params.informative_distance_m, self.observed)
+        model = CoverageModel(grid, region, SensorModel.from_params(self.params))
+        covered = model.covered(np.array([body.pose.x_m, body.pose.y_m]))
+        self.observed.flat[covered] = True
+        self.visited.append((body.pose.x_m, body.pose.y_m))
+        self.reached.append(
+            {"kind": "observation", "x_m": body.pose.x_m, "y_m": body.pose.y_m, "t_s": body.t_s}
+        )
+        self.note(
+            "observe",
+            f"observation {len(self.visited)} at ({body.pose.x_m:.2f}, {body.pose.y_m:.2f}): {len(covered)} new informative cells, cloud {len(self.cloud)} points",
+            body.t_s,
+        )
+
+    def _end(self, status: str, reason: str, body) -> str:
+        self.status = status
+        self.status_reason = reason
+        self.route = []
+        self.path_xy_m = EMPTY_XY
+        self.note("end", f"{status}: {reason}", body.t_s)
+        return "end"
+
+    # --- measures --------------------------------------------------------------------------------
+    def informative_mask(self, grid: OccupancyGrid) -> np.ndarray:
+        """(rows, cols) bool informative region of the current map (observed cells included)."""
+        if self._region_version != self._map_version:
+            self._region_mask = informative_region(grid, self.params.informative_distance_m).mask
+            self._region_version = self._map_version
+        assert self._region_mask is not None
+        return self._region_mask
+
+    def informative_coverage(self, grid: OccupancyGrid) -> float:
+        mask = self.informative_mask(grid)
+        total = int(np.count_nonzero(mask))
+        return float(np.count_nonzero(mask & self.observed) / total) if total else 0.0
+
+    def _record(self, body) -> None:
+        grid, _, _ = self._maps()
+        key = (int(np.count_nonzero(~grid.unknown)), int(np.count_nonzero(self.observed)))
+        if key != self._progress_key:
+            self._progress_key = key
+            self.last_progress_t_s = body.t_s
+        self.history.append(
+            HistorySample(
+                body.t_s,
+                grid.free_area_m2(),
+                self.informative_coverage(grid),
+                body.travelled_distance_m,
+            )
+        )
+
+    # --- snapshot --------------------------------------------------------------------------------
+    def snapshot(
+        self, sim, world_name: str, seed: int, step: int, event: str, wall_time_s: float
+    ) -> Snapshot:
+        body = sim.body
+        grid, _, _ = self._maps()
+        shape = self.spec.shape
+        plan = self.plan
+        zeros_bool = np.zeros(shape, dtype=bool)
+        if plan is not None:
+            skeleton = plan.candidates.skeleton
+            junctions = plan.candidates.candidates_xy_m
+            aux = plan.ghec.aux_candidates_xy_m if plan.ghec is not None else EMPTY_XY
+            coverage = (
+                plan.ghec.coverage_count if plan.ghec is not None else np.zeros(shape, np.uint16)
+            )
+        else:
+            skeleton, junctions, aux, coverage = (
+                zeros_bool,
+                EMPTY_XY,
+                EMPTY_XY,
+                np.zeros(shape, np.uint16),
+            )
+        choice = self.choice
+        clusters = (
+            tuple(frozen(self.spec.cell_to_world(c.cells_rc)) for c in choice.clusters)
+            if choice is not None
+            else ()
+        )
+        ve = None
+        if choice is not None and choice.target_xy_m is not None and not self.exploration_done:
+            ve = frozen(np.asarray(choice.target_xy_m, dtype=np.float64))
+        route_xy = np.array([t.xy_m for t in self.route]).reshape(-1, 2)
+        observation_targets = np.array(
+            [t.xy_m for t in self.route if t.kind == "observation"]
+        ).reshape(-1, 2)
+        scan = self.last_scan
+        layers = Layers(
+            informative=frozen(self.informative_mask(grid).copy()),
+            observed=frozen(self.observed.copy()),
+            skeleton=frozen(skeleton),
+            junctions_xy_m=frozen(junctions),
+            aux_candidates_xy_m=frozen(aux),
+            coverage_count=frozen(coverage),
+            viewpoints_xy_m=frozen(observation_targets),
+            visited_viewpoints_xy_m=frozen(np.array(self.visited).reshape(-1, 2)),
+            frontier_clusters_xy_m=clusters,
+            exploration_target_xy_m=ve,
+            route_xy_m=frozen(route_xy),
+            route_kinds=tuple(t.kind for t in self.route),  # type: ignore[arg-type]
+            path_xy_m=self.path_xy_m,
+            lidar_endpoints_xy_m=frozen(scan.endpoints_xy_m()) if scan is not None else EMPTY_XY,
+        )
+        metrics = Metrics(
+            t_s=body.t_s,
+            travelled_distance_m=body.travelled_distance_m,
+            observation_viewpoints_visited=len(self.visited),
+            explored_free_area_m2=grid.free_area_m2(),
+            informative_coverage=self.informative_coverage(grid),
+            cloud_points=len(self.cloud),
+            replans=self.replans,
+            wall_time_s=wall_time_s,
+        )
+        return Snapshot(
+            world_name=world_name,
+            strategy=self.strategy.name,
+            seed=seed,
+            step=step,
+            event=event,
+            status=self.status,  # type: ignore[arg-type]
+            status_reason=self.status_reason,
+            pose=body.pose,
+            trail_xy_m=frozen(body.trajectory[:, 1:3].copy()),
+            grid=OccupancyGrid(self.spec, frozen(grid.cells.copy())),
+            layers=layers,
+            metrics=metrics,
+            cloud_chunks=self.cloud.chunks,
+            history=tuple(self.history),
+            timeline=tuple(self.timeline),
+            params=self._pending_params or self.params,
+            compute_time_s=dict(self.compute_s),
+        )
+
+
+def _near_polyline(points_xy_m: np.ndarray, path_xy_m: np.ndarray, radius_m: float) -> bool:
+    """Whether any of ``points_xy_m`` (N, 2) is within ``radius_m`` of the polyline (P, 2)."""
+    a = path_xy_m[:-1]
+    b = path_xy_m[1:]
+    if len(a) == 0:
+        return bool((np.linalg.norm(points_xy_m - path_xy_m[0], axis=1) <= radius_m).any())
+    lo = np.minimum(a, b).min(axis=0) - radius_m
+    hi = np.maximum(a, b).max(axis=0) + radius_m
+    pts = points_xy_m[np.all((points_xy_m >= lo) & (points_xy_m <= hi), axis=1)]
+    if len(pts) == 0:
+        return False
+    ab = b - a  # (S, 2)
+    ap = pts[:, None, :] - a[None, :, :]  # (N, S, 2)
+    denom = np.maximum((ab * ab).sum(axis=1), 1e-12)
+    t = np.clip((ap * ab[None]).sum(axis=2) / denom[None], 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    d2 = ((pts[:, None, :] - closest) ** 2).sum(axis=2)
+    return bool((d2 <= radius_m * radius_m).any())
+
+
+__all__ = ["MissionPlanner", "Target"]
