@@ -211,6 +211,8 @@ class SceneAdapter:
                 self._update_route(snap)
                 self._update_robot(snap)
                 self._update_cloud(snap)
+            # send now rather than at the end of viser's 1/60 s batching window
+            self._server.flush()
             self.last_update_step = snap.step
 
     def _grid_images(self, snap: Snapshot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -502,16 +504,16 @@ class SceneAdapter:
             self._chunks_sent = 0
         size_m = snap.params.cloud_voxel_size_m
         for chunk in chunks[self._chunks_sent :]:
-            if len(chunk.points_xyz_m):
-                self._server.scene.add_point_cloud(
-                    f"/cloud/chunk_{chunk.index:03d}",
-                    np.asarray(chunk.points_xyz_m, np.float32),
-                    np.asarray(chunk.colors_rgb, np.uint8),
-                    point_size=size_m,
-                    point_shape="square",
-                    precision="float32",
-                    point_shading="flat",
-                )
+            # one node per chunk, empty ones too, so node i is always the session's chunk i
+            self._server.scene.add_point_cloud(
+                f"/cloud/chunk_{chunk.index:03d}",
+                np.asarray(chunk.points_xyz_m, np.float32).reshape(-1, 3),
+                np.asarray(chunk.colors_rgb, np.uint8).reshape(-1, 3),
+                point_size=size_m,
+                point_shape="square",
+                precision="float32",
+                point_shading="flat",
+            )
         self._chunks_sent = len(chunks)
 
 

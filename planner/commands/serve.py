@@ -66,6 +66,16 @@ def is_local(host: str) -> bool:
         return False
 
 
+def public_host_warning(host: str) -> str | None:
+    """The warning printed when ``host`` accepts connections from other machines, else None."""
+    if is_local(host):
+        return None
+    return (
+        f"vantage serve: warning: listening on {host}, reachable from other machines; "
+        "anyone who can reach it can control the mission (there is no authentication)"
+    )
+
+
 def display_url(host: str, port: int) -> str:
     """The URL to print for a bound address (an unspecified address is shown as localhost)."""
     shown = host
@@ -118,12 +128,9 @@ def run(args: argparse.Namespace) -> int:
         run=args.run,
         speed_factor=args.speed,
     )
-    if not is_local(args.host):
-        print(
-            f"vantage serve: warning: listening on {args.host}, reachable from other machines; "
-            "anyone who can reach it can control the mission (there is no authentication)",
-            file=sys.stderr,
-        )
+    warning = public_host_warning(args.host)
+    if warning:
+        print(warning, file=sys.stderr)
     sock = bind_socket(args.host, args.port)
     url = display_url(args.host, sock.getsockname()[1])
 

@@ -7,6 +7,8 @@ override :func:`get_services` with ``app.dependency_overrides``.
 from __future__ import annotations
 
 import threading
+import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Annotated, Any
 
@@ -22,12 +24,15 @@ class ViewerTraffic:
     bytes_to_browsers: int = 0
     frames_to_browsers: int = 0
     connections: int = 0
+    #: (wall-clock epoch s, bytes) of the latest frames forwarded, for latency measurements.
+    recent: deque = field(default_factory=lambda: deque(maxlen=1024), repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def add(self, nbytes: int) -> None:
         with self._lock:
             self.bytes_to_browsers += nbytes
             self.frames_to_browsers += 1
+            self.recent.append((time.time(), nbytes))
 
 
 @dataclass
