@@ -16,10 +16,16 @@ Raw and pipeline are timed image by image, interleaved, and each image's time is
 sweeps (each sweep starts a fresh cloud so it repeats the same work), because this machine is shared.
 Also reported: ``camera_points_per_image`` (valid pixels, mean) and ``camera_cloud_voxels`` (the cloud
 after one sweep).
+
+Cloud scaling: ``cloud_add_ms_empty`` is adding the first image's points to an empty cloud,
+``cloud_add_ms_large`` adding them to a cloud that already holds ``cloud_large_voxels`` other voxels
+(3 million, 1 million with ``quick``), best of a few runs each; ``cloud_add_large_over_empty`` their
+ratio (about 1 when the cost does not grow with the cloud).
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 
@@ -81,6 +87,13 @@ def run(quick: bool) -> dict:
             points[i] = len(capture)
         voxels = len(cloud)
 
+    empty_ms, large_ms, large_voxels = _cloud_scaling(
+        camera.capture(*images[0]),
+        params.cloud_voxel_size_m,
+        camera.width_px,
+        1_000_000 if quick else 3_000_000,
+    )
+
     rays = len(images) * camera.pixel_count
     raw_rate = rays / float(raw_s.sum())
     pipe_rate = rays / float(pipe_s.sum())
@@ -90,4 +103,32 @@ def run(quick: bool) -> dict:
         "camera_pipeline_over_raw": round(pipe_rate / raw_rate, 3),
         "camera_points_per_image": round(float(points.mean())),
         "camera_cloud_voxels": int(voxels),
+        "cloud_add_ms_empty": round(empty_ms, 2),
+        "cloud_add_ms_large": round(large_ms, 2),
+        "cloud_large_voxels": int(large_voxels),
+        "cloud_add_large_over_empty": round(large_ms / empty_ms, 3),
     }
+
+
+def _cloud_scaling(
+    capture, voxel_size_m: float, width_px: int, filler_voxels: int
+) -> tuple[float, float, int]:
+    """Best-of-3 times (ms) to add ``capture``'s points to an empty cloud and to one already holding
+    about ``filler_voxels`` voxels (random points 100 m above the world, so the image's voxels are new
+    to both), and the large cloud's size."""
+    rng = np.random.default_rng(0)
+    # A cube 27 times the voxels' volume: about 98% of the random points land in distinct voxels.
+    side = (filler_voxels ** (1 / 3)) * voxel_size_m * 3.0
+    lift = np.array([0.0, 0.0, 100.0])
+    large = VoxelCloud(voxel_size_m)
+    for start in range(0, filler_voxels, 500_000):
+        n = min(500_000, filler_voxels - start)
+        pts = rng.uniform(0.0, side, size=(n, 3)) + lift
+        large.add(pts, np.zeros((n, 3), dtype=np.uint8))
+    times = {"empty": np.inf, "large": np.inf}
+    for _ in range(3):
+        for name, base in (("empty", VoxelCloud(voxel_size_m)), ("large", copy.deepcopy(large))):
+            t0 = time.perf_counter()
+            base.add(capture.points_xyz_m, capture.colors_rgb, row_stride=width_px)
+            times[name] = min(times[name], time.perf_counter() - t0)
+    return times["empty"] * 1e3, times["large"] * 1e3, len(large)

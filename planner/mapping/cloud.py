@@ -12,14 +12,15 @@ it. Points of later batches that fall into an existing voxel change nothing.
 
 Voxel set: the voxel ``(i, j, k) = floor(p / voxel_size_m)`` is packed into one int64 key (21 bits per
 axis, +-2^20 voxels, i.e. +-20 km at 2 cm) and kept in an open-addressing hash table (linear probing,
-splitmix64 hash, at most half full), vectorised with numpy: in each round every pending key reads its
-slot; keys that find themselves are done; keys that find the slot empty all write themselves into it
-and read it back, so exactly one key value lands and its copies are new; all other keys probe the
-next slot. A batch settles in a handful of rounds with no Python loop over points and no sort, so the
-cost per batch is linear in its size and independent of the cloud's size (measured up to millions of
-voxels in ``planner.bench.camera``). Before hashing, runs of equal consecutive keys (neighbouring
-pixels of an image row in one voxel) are collapsed in one linear pass, and with ``row_stride`` also
-keys equal to the key one image row earlier.
+splitmix64 hash, at most half full), vectorised with numpy. In each round every pending key reads its
+slot: keys that find themselves are done; all keys that find the slot empty compete for it, the
+smallest point index wins (``np.minimum.at``) and writes its key, which makes it the new voxel's first
+point and settles its copies; every other key probes the next slot. A batch settles in a handful of
+rounds with no Python loop over points and no sort, so its cost is linear in its size and does not
+grow with the cloud (``planner.bench.camera`` measures a batch against an empty and a multi-million
+voxel cloud). Before hashing, runs of equal consecutive keys (neighbouring pixels of an image row in
+one voxel) are collapsed in one linear pass, and with ``row_stride`` also keys equal to the key one
+image row earlier.
 """
 
 from __future__ import annotations
@@ -143,18 +144,7 @@ class VoxelCloud:
             keys = keys[first]
         else:
             first = np.arange(keys.size)
-        won, won_slot = self._place(keys)
-
-        # Copies of one new key won the same slot; the voxel's point is the first of them (the
-        # smallest index), found through the per-slot scratch array.
-        scratch = self._scratch
-        won32 = won.astype(np.int32)
-        np.minimum.at(scratch, won_slot, won32)
-        owner = scratch[won_slot]
-        scratch[won_slot] = _NO_POINT
-        # Each probing round's winners come in point order, so a stable (merging) sort is cheap.
-        first_point = np.sort(won[owner == won32], kind="stable")
-        self._count += first_point.size
+        first_point = self._place(keys)
 
         new_keys = keys[first_point]
         ijk = np.stack(
@@ -173,42 +163,48 @@ class VoxelCloud:
         self._chunks.append(chunk)
         return chunk
 
-    def _place(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _place(self, keys: np.ndarray) -> np.ndarray:
         """Find every key, inserting those not yet in the table.
 
         Args:
             keys: (M,) int64 non-negative packed keys, duplicates allowed.
         Returns:
-            won: (W,) intp indices into ``keys`` of the keys that were new (all copies of a new key).
-            won_slot: (W,) intp the slot each of them was written to.
+            (K,) intp sorted indices into ``keys`` of the first occurrence of each new key.
         """
         self._reserve(self._count + keys.size)
-        table = self._table
+        table, scratch = self._table, self._scratch
         mask = table.size - 1
         pending = np.arange(keys.size)
         pk = keys
         ps = self._hash(keys)
-        won_idx, won_slot = [], []
+        firsts = []
         while pending.size:
             cur = table[ps]
             empty = cur == _EMPTY
             if empty.any():
-                # Every key that sees an empty slot writes itself there; one value per slot lands,
-                # and reading back tells its copies (new) from the other keys (probe on).
-                e_slot, e_key = ps[empty], pk[empty]
-                table[e_slot] = e_key
-                landed = table[e_slot] == e_key
-                won_idx.append(pending[empty][landed])
-                won_slot.append(e_slot[landed])
-                cur[empty] = np.where(landed, e_key, _EMPTY - 1)
+                # All keys that see an empty slot compete for it: the smallest point index wins
+                # (through the scratch array, restored right after) and writes its key. Copies of
+                # that key are then done (the winner is the new voxel's first point); other keys
+                # find the slot taken and probe on.
+                e_idx, e_slot = pending[empty], ps[empty]
+                np.minimum.at(scratch, e_slot, e_idx.astype(np.int32))
+                winner = scratch[e_slot]
+                scratch[e_slot] = _NO_POINT
+                landed = keys[winner]
+                table[e_slot] = landed
+                firsts.append(e_idx[winner == e_idx])
+                cur[empty] = landed
             # Keys that found themselves (before, or just now) are done; the rest probe on.
             move = cur != pk
             pending = pending[move]
             ps = (ps[move] + 1) & mask
             pk = pk[move]
-        if not won_idx:
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        return np.concatenate(won_idx), np.concatenate(won_slot)
+        if not firsts:
+            return np.zeros(0, dtype=np.intp)
+        # Each probing round's winners come in index order, so a stable (merging) sort is cheap.
+        first = np.sort(np.concatenate(firsts), kind="stable")
+        self._count += first.size
+        return first
 
     def _hash(self, keys: np.ndarray) -> np.ndarray:
         """(M,) intp home slots: the top bits of the splitmix64 finaliser of each key.
@@ -235,9 +231,6 @@ class VoxelCloud:
         self._table_bits = bits
         self._table = np.full(1 << bits, _EMPTY, dtype=np.int64)
         self._scratch = np.full(1 << bits, _NO_POINT, dtype=np.int32)
+        self._count = 0
         if old.size:
-            # The old keys are distinct; place them with the count set aside so the table does not
-            # think it must grow again.
-            count, self._count = self._count, 0
             self._place(old)
-            self._count = count
