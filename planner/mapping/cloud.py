@@ -87,10 +87,11 @@ class VoxelCloud:
         keys = np.zeros(points.shape[0], dtype=np.int64)
         for axis, shift in ((0, 2 * _BITS), (1, _BITS), (2, 0)):
             q = np.floor(points[:, axis].astype(np.float64) / self.voxel_size_m)
-            if q.size and (q.min() < -_BIAS or q.max() >= _BIAS):
+            # Written so that NaN fails too (every comparison with NaN is False).
+            if q.size and not (q.min() >= -_BIAS and q.max() < _BIAS):
                 raise ValueError(
-                    f"points beyond +-{_BIAS * self.voxel_size_m:.0f} m of the origin cannot be voxelised "
-                    f"(axis {axis} spans {points[:, axis].min():.1f} to {points[:, axis].max():.1f} m)"
+                    f"points must be finite and within +-{_BIAS * self.voxel_size_m:.0f} m of the origin "
+                    f"to be voxelised (axis {axis} spans {points[:, axis].min()} to {points[:, axis].max()} m)"
                 )
             qi = q.astype(np.int64)
             qi += _BIAS
@@ -125,8 +126,6 @@ class VoxelCloud:
             raise ValueError(f"colors_rgb must be uint8, got {colors.dtype}")
         if points.shape[0] >= _NO_POINT:
             raise ValueError(f"at most {_NO_POINT - 1} points per batch, got {points.shape[0]}")
-        if not np.isfinite(points).all():
-            raise ValueError("points_xyz_m must be finite")
 
         if row_stride is not None and not (int(row_stride) == row_stride and row_stride >= 1):
             raise ValueError(f"row_stride must be a positive integer, got {row_stride}")

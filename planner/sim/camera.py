@@ -70,8 +70,9 @@ class DepthCapture:
 class RgbdCamera:
     """A pinhole RGB-D camera on a pan unit, rendering ``mesh`` with Embree.
 
-    The Embree intersector and the per-pixel ray directions are built once here; each capture only
-    rotates the directions (a yaw about z), casts, and keeps the hits within the depth range.
+    The Embree intersector, the per-pixel ray directions and the per-face tables are built once here
+    (so the mesh must not change afterwards); each capture only rotates the directions (a yaw about
+    z), casts, and keeps the hits within the depth range.
 
     Args:
         mesh: the world mesh, world frame, metres, per-face colours in ``mesh.visual.face_colors``.
@@ -117,7 +118,8 @@ class RgbdCamera:
         if len(mesh.faces) == 0:
             raise ValueError("mesh has no faces")
         intersector = mesh.ray
-        if not isinstance(intersector, trimesh.ray.ray_pyembree.RayMeshIntersector):
+        # (Compared by module name: without embreex, trimesh.ray.ray_pyembree does not import.)
+        if type(intersector).__module__ != "trimesh.ray.ray_pyembree":
             raise ValueError(
                 f"trimesh's ray backend is {type(intersector).__name__}, not Embree: install embreex"
             )
@@ -158,9 +160,9 @@ class RgbdCamera:
         self._dirs_yaw_frame = pitched.astype(np.float32)
         #: (3, P) float64 the same, one contiguous row per axis for fast per-hit gathers.
         self._dirs_yaw_frame_axes = np.ascontiguousarray(pitched.T)
-        # Per-face plane n . p = c (for the exact hit point) and colours.
-        # Per-face tables with one extra last entry standing for "no hit" (face index -1): a zero
-        # normal and a NaN plane offset make its distance NaN.
+        # Per-face planes n . p = c (for the exact hit point) and colours, in tables with one extra
+        # last entry standing for "no hit" (face index -1): a zero normal and a NaN plane offset
+        # make its distance NaN.
         n_faces = len(mesh.faces)
         normals = np.zeros((n_faces + 1, 3))
         normals[:n_faces] = mesh.face_normals
@@ -206,15 +208,9 @@ class RgbdCamera:
     def ray_directions(self, pose: Pose2D, pan_rad: float) -> np.ndarray:
         """(H*W, 3) float32 unit ray direction of every pixel (row-major), world frame."""
         yaw = pose.theta_rad + pan_rad
-        c, s = np.float32(math.cos(yaw)), np.float32(math.sin(yaw))
-        p = self._dirs_yaw_frame
-        dirs = np.empty_like(p)
-        np.multiply(p[:, 0], c, out=dirs[:, 0])
-        dirs[:, 0] -= s * p[:, 1]
-        np.multiply(p[:, 0], s, out=dirs[:, 1])
-        dirs[:, 1] += c * p[:, 1]
-        dirs[:, 2] = p[:, 2]
-        return dirs
+        c, s = math.cos(yaw), math.sin(yaw)
+        rz_t = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]], dtype=np.float32)
+        return self._dirs_yaw_frame @ rz_t
 
     def origin(self, pose: Pose2D) -> np.ndarray:
         """(3,) float64 optical centre for the robot at ``pose``, world frame, metres."""

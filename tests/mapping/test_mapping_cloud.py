@@ -144,6 +144,8 @@ def test_bad_inputs_raise():
         cloud.add(np.zeros((2, 2)), np.zeros((2, 2), dtype=np.uint8))
     with pytest.raises(ValueError, match="finite"):
         cloud.add(np.array([[0.0, np.nan, 0.0]]), np.zeros((1, 3), dtype=np.uint8))
+    with pytest.raises(ValueError, match="finite"):
+        cloud.add(np.array([[0.0, 0.0, -np.inf]]), np.zeros((1, 3), dtype=np.uint8))
     with pytest.raises(ValueError, match="voxelised"):
         cloud.add(np.array([[1e5, 0.0, 0.0]]), np.zeros((1, 3), dtype=np.uint8))
     assert cloud.chunks == ()
