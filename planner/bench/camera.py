@@ -80,7 +80,7 @@ def run(quick: bool) -> dict:
             intersector.intersects_first(origins, dirs)
             t1 = time.perf_counter()
             capture = camera.capture(pose, pan)
-            cloud.add(capture.points_xyz_m, capture.colors_rgb, row_stride=camera.width_px)
+            cloud.add(capture.points_xyz_m, capture.colors_rgb, row_stride=capture.image_width_px)
             t2 = time.perf_counter()
             raw_s[i] = min(raw_s[i], t1 - t0)
             pipe_s[i] = min(pipe_s[i], t2 - t1)
@@ -90,7 +90,6 @@ def run(quick: bool) -> dict:
     empty_ms, large_ms, large_voxels = _cloud_scaling(
         camera.capture(*images[0]),
         params.cloud_voxel_size_m,
-        camera.width_px,
         1_000_000 if quick else 3_000_000,
     )
 
@@ -110,9 +109,7 @@ def run(quick: bool) -> dict:
     }
 
 
-def _cloud_scaling(
-    capture, voxel_size_m: float, width_px: int, filler_voxels: int
-) -> tuple[float, float, int]:
+def _cloud_scaling(capture, voxel_size_m: float, filler_voxels: int) -> tuple[float, float, int]:
     """Best-of-3 times (ms) to add ``capture``'s points to an empty cloud and to one already holding
     about ``filler_voxels`` voxels (random points 100 m above the world, so the image's voxels are new
     to both), and the large cloud's size."""
@@ -129,6 +126,6 @@ def _cloud_scaling(
     for _ in range(3):
         for name, base in (("empty", VoxelCloud(voxel_size_m)), ("large", copy.deepcopy(large))):
             t0 = time.perf_counter()
-            base.add(capture.points_xyz_m, capture.colors_rgb, row_stride=width_px)
+            base.add(capture.points_xyz_m, capture.colors_rgb, row_stride=capture.image_width_px)
             times[name] = min(times[name], time.perf_counter() - t0)
     return times["empty"] * 1e3, times["large"] * 1e3, len(large)

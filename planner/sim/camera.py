@@ -53,6 +53,8 @@ class DepthCapture:
         origin_xyz_m: (3,) float64 optical centre, world frame, metres.
         pose: the robot pose the image was taken from.
         pan_rad: the camera's pan relative to the robot's heading.
+        image_width_px: the image's width (``pixel_index // image_width_px`` is the row); pass it
+            as ``row_stride`` to :meth:`planner.mapping.cloud.VoxelCloud.add` for a faster add.
     """
 
     points_xyz_m: np.ndarray
@@ -62,6 +64,7 @@ class DepthCapture:
     origin_xyz_m: np.ndarray
     pose: Pose2D
     pan_rad: float
+    image_width_px: int
 
     def __len__(self) -> int:
         return int(self.face_index.shape[0])
@@ -259,7 +262,7 @@ class RgbdCamera:
         face = face.astype(np.int64, copy=False)
         for array in (points, colors, face, pix, origin):
             array.flags.writeable = False
-        return DepthCapture(points, colors, face, pix, origin, pose, float(pan_rad))
+        return DepthCapture(points, colors, face, pix, origin, pose, float(pan_rad), self.width_px)
 
     def observe(self, pose: Pose2D, pan_positions: int) -> list[DepthCapture]:
         """One observation: ``pan_positions`` images at pans ``2 pi k / pan_positions``, k = 0, 1, ...

@@ -81,7 +81,7 @@ def test_a_wall_at_a_known_distance_gives_that_depth_everywhere():
     assert np.allclose(depth, 3.0, atol=1e-5)
     assert np.all(cap.colors_rgb == [10, 20, 30]) and cap.colors_rgb.dtype == np.uint8
     assert cap.face_index.dtype == np.int64
-    assert np.array_equal(cap.pixel_index, np.arange(64 * 48))
+    assert np.array_equal(cap.pixel_index, np.arange(64 * 48)) and cap.image_width_px == 64
     # the image's corner rays are half a pixel inside the field of view
     corner = cap.points_xyz_m[0]  # pixel (u, v) = (0, 0): top left, looking left and up
     fx = 32 / math.tan(cam.hfov_rad / 2)
