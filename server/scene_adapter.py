@@ -257,6 +257,8 @@ class SceneAdapter:
         snap = published.snapshot
         scene = self._server.scene
         scene.reset()
+        # nothing here needs shadows, and they double the cost of every frame in software GL
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
         self._handles.clear()
         self._labels = []
         self._chunks_sent = 0
@@ -279,7 +281,7 @@ class SceneAdapter:
                 faces,
                 color=colour,
                 opacity=_WORLD_OPACITY,
-                side="double",
+                side="front",  # closed boxes: back faces are hidden anyway, and fill is what costs
                 cast_shadow=False,
                 receive_shadow=False,
             )
