@@ -56,9 +56,13 @@ class ComparisonTable:
     def stat(self, strategy: str, key: str) -> Stat:
         return Stat.of([float(r[key]) for r in self.runs[strategy]])
 
-    def ratio(self, key: str) -> float:
+    def ratio(self, key: str) -> float | None:
+        """Mean integrated / mean separate; None when the separate mean is 0 (no ratio exists).
+
+        None rather than NaN so that table.json stays JSON (NaN is not a JSON value).
+        """
         sep = self.stat("separate", key).mean
-        return self.stat("integrated", key).mean / sep if sep > 0 else float("nan")
+        return self.stat("integrated", key).mean / sep if sep > 0 else None
 
     def to_dict(self) -> dict:
         rows = {}
@@ -97,7 +101,7 @@ class ComparisonTable:
         head = "| | Strategy 1 (integrated) | Strategy 2 (separate) | ratio 1/2 |"
         sep = "| --- | --- | --- | --- |"
         if paper:
-            head = head[:-1] + " paper S1 | paper S2 | paper ratio |"
+            head += " paper S1 | paper S2 | paper ratio |"
             sep += " --- | --- | --- |"
         lines = [
             f"Table I on `{self.world}`, seeds {', '.join(map(str, self.seeds))} (mean ± std)",
@@ -108,7 +112,8 @@ class ComparisonTable:
         for i, (key, label, unit) in enumerate(ROWS):
             a, b = self.stat("integrated", key), self.stat("separate", key)
             digits = 1
-            ratio = "" if i == 0 else f"{self.ratio(key):.2f}"
+            r = None if i == 0 else self.ratio(key)
+            ratio = "" if i == 0 else ("n/a" if r is None else f"{r:.2f}")
             row = f"| {label} | {a.mean:.{digits}f} ± {a.std:.{digits}f}{unit} | {b.mean:.{digits}f} ± {b.std:.{digits}f}{unit} | {ratio} |"
             if paper:
                 pa, pb = paper["integrated"][i], paper["separate"][i]
