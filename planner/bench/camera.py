@@ -65,25 +65,29 @@ def run(quick: bool) -> dict:
         2.0 * math.pi * k / params.camera_pan_positions for k in range(params.camera_pan_positions)
     ]
     images = [(pose, pan) for pose in poses for pan in pans]
-    sweeps = 2 if quick else 3
+    sweeps = 2 if quick else 4
 
     raw_s = np.full(len(images), np.inf)
     pipe_s = np.full(len(images), np.inf)
     points = np.zeros(len(images), dtype=np.int64)
     voxels = 0
-    for _ in range(sweeps):
+    for sweep in range(sweeps):
         cloud = VoxelCloud(params.cloud_voxel_size_m)
         for i, (pose, pan) in enumerate(images):
             origins = np.broadcast_to(camera.origin(pose), (camera.pixel_count, 3))
             dirs = camera.ray_directions(pose, pan)
+            # Alternate which of the two goes first, so neither always finds the caches warm.
+            raw_first = sweep % 2 == 0
+            if raw_first:
+                raw_t = _time_raw(intersector, origins, dirs)
             t0 = time.perf_counter()
-            intersector.intersects_first(origins, dirs)
-            t1 = time.perf_counter()
             capture = camera.capture(pose, pan)
             cloud.add(capture.points_xyz_m, capture.colors_rgb, row_stride=capture.image_width_px)
-            t2 = time.perf_counter()
-            raw_s[i] = min(raw_s[i], t1 - t0)
-            pipe_s[i] = min(pipe_s[i], t2 - t1)
+            pipe_t = time.perf_counter() - t0
+            if not raw_first:
+                raw_t = _time_raw(intersector, origins, dirs)
+            raw_s[i] = min(raw_s[i], raw_t)
+            pipe_s[i] = min(pipe_s[i], pipe_t)
             points[i] = len(capture)
         voxels = len(cloud)
 
@@ -109,6 +113,13 @@ def run(quick: bool) -> dict:
     }
 
 
+def _time_raw(intersector, origins: np.ndarray, dirs: np.ndarray) -> float:
+    """Seconds for one bare ``intersects_first`` on the rays."""
+    t0 = time.perf_counter()
+    intersector.intersects_first(origins, dirs)
+    return time.perf_counter() - t0
+
+
 def _cloud_scaling(capture, voxel_size_m: float, filler_voxels: int) -> tuple[float, float, int]:
     """Best-of-3 times (ms) to add ``capture``'s points to an empty cloud and to one already holding
     about ``filler_voxels`` voxels (random points 100 m above the world, so the image's voxels are new
@@ -122,6 +133,8 @@ def _cloud_scaling(capture, voxel_size_m: float, filler_voxels: int) -> tuple[fl
         n = min(500_000, filler_voxels - start)
         pts = rng.uniform(0.0, side, size=(n, 3)) + lift
         large.add(pts, np.zeros((n, 3), dtype=np.uint8))
+    # Room for the image's points, so the timed add measures a lookup, not the (amortised) growth.
+    large.reserve(len(large) + len(capture))
     times = {"empty": np.inf, "large": np.inf}
     for _ in range(3):
         for name, base in (("empty", VoxelCloud(voxel_size_m)), ("large", copy.deepcopy(large))):

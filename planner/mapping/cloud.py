@@ -78,6 +78,13 @@ class VoxelCloud:
             return np.zeros((0, 3), dtype=np.uint8)
         return np.concatenate([c.colors_rgb for c in self._chunks])
 
+    def reserve(self, voxels: int) -> None:
+        """Make room for ``voxels`` voxels in total, so that adds up to that size never pause to grow
+        (and rehash) the table. Growth otherwise happens by doubling, amortised O(1) per voxel."""
+        if voxels < 0:
+            raise ValueError(f"voxels must be >= 0, got {voxels}")
+        self._reserve(int(voxels))
+
     def voxel_keys(self, points_xyz_m: np.ndarray) -> np.ndarray:
         """(N,) int64 packed keys of the voxels ``floor(p / voxel_size_m)`` (computed in float64) of
         (N, 3) world points, metres; see the module docstring."""

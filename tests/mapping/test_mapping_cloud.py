@@ -133,6 +133,18 @@ def test_scales_through_many_table_growths():
     )  # the table grew from 2^16 slots 3 times
 
 
+def test_reserve_makes_room_without_changing_anything():
+    cloud = VoxelCloud(0.1)
+    cloud.add(np.array([[0.05, 0.05, 0.05]]), np.array([[1, 2, 3]], dtype=np.uint8))
+    cloud.reserve(500_000)
+    chunk = cloud.add(
+        np.array([[0.05, 0.05, 0.05], [1.0, 1.0, 1.0]]), np.zeros((2, 3), dtype=np.uint8)
+    )
+    assert len(cloud) == 2 and len(chunk.points_xyz_m) == 1
+    with pytest.raises(ValueError, match="voxels"):
+        cloud.reserve(-1)
+
+
 def test_bad_inputs_raise():
     with pytest.raises(ValueError, match="voxel_size_m"):
         VoxelCloud(0.0)
