@@ -211,9 +211,17 @@ class RgbdCamera:
     def ray_directions(self, pose: Pose2D, pan_rad: float) -> np.ndarray:
         """(H*W, 3) float32 unit ray direction of every pixel (row-major), world frame."""
         yaw = pose.theta_rad + pan_rad
-        c, s = math.cos(yaw), math.sin(yaw)
-        rz_t = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]], dtype=np.float32)
-        return self._dirs_yaw_frame @ rz_t
+        c, s = np.float32(math.cos(yaw)), np.float32(math.sin(yaw))
+        # Element-wise on purpose: a (P, 3) @ (3, 3) matmul goes to a multi-threaded BLAS, which on a
+        # busy machine was measured 50x slower than these few passes.
+        p = self._dirs_yaw_frame
+        dirs = np.empty_like(p)
+        np.multiply(p[:, 0], c, out=dirs[:, 0])
+        dirs[:, 0] -= s * p[:, 1]
+        np.multiply(p[:, 0], s, out=dirs[:, 1])
+        dirs[:, 1] += c * p[:, 1]
+        dirs[:, 2] = p[:, 2]
+        return dirs
 
     def origin(self, pose: Pose2D) -> np.ndarray:
         """(3,) float64 optical centre for the robot at ``pose``, world frame, metres."""
