@@ -52,12 +52,12 @@ def run(args: argparse.Namespace) -> int:
     session = Session()
     session.reset(world, params, args.seed, args.strategy, start=start)
     snap = session.run(on_step=None if args.quiet else _progress)
-    write_artifacts(session, out)
+    metrics = metrics_dict(session)  # once: the 3D score in it is a KD-tree over the whole cloud
+    write_artifacts(session, out, metrics)
     if args.figures:
         from planner.render.layers import write_figures
 
         write_figures(snap, out / "figures")
-    metrics = metrics_dict(session)
     summary = {
         k: metrics[k]
         for k in (

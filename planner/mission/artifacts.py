@@ -26,7 +26,6 @@ from planner.io.atomic import atomic_write_bytes
 from planner.io.ply import write_ply
 from planner.io.rosmap import write_ros_map
 from planner.mission.evaluation import informative_surface_samples, surface_coverage
-from planner.sim.scene import export_mesh
 
 ARTIFACTS = (
     "metrics.json",
@@ -91,12 +90,17 @@ def viewpoints_json(session) -> bytes:
     return json.dumps(list(session.reached_targets), indent=1).encode()
 
 
-def write_artifacts(session, out_dir: str | Path) -> list[Path]:
-    """Write every artifact of the session into ``out_dir`` (created if needed); returns the paths."""
+def write_artifacts(session, out_dir: str | Path, metrics: dict | None = None) -> list[Path]:
+    """Write every artifact of the session into ``out_dir`` (created if needed); returns the paths.
+
+    ``metrics`` is :func:`metrics_dict` of the session when the caller has it already (the 3D score
+    in it is the costly part: a KD-tree over the whole cloud).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    metrics = metrics_dict(session)
+    if metrics is None:
+        metrics = metrics_dict(session)
     written.append(
         atomic_write_bytes(out / "metrics.json", (json.dumps(metrics, indent=2) + "\n").encode())
     )
@@ -106,5 +110,9 @@ def write_artifacts(session, out_dir: str | Path) -> list[Path]:
     written += list(write_ros_map(session.ground_truth, out / "ground_truth"))
     points, colors = session.cloud_points
     written.append(write_ply(out / "cloud.ply", points, colors))
-    written.append(export_mesh(session.scene, out / "world.glb"))
+    # Through atomic_write_bytes like every other file (scene.export_mesh writes in place); glTF
+    # keeps colours per vertex, and every box owns its vertices, so nothing bleeds.
+    written.append(
+        atomic_write_bytes(out / "world.glb", session.scene.mesh.export(file_type="glb"))
+    )
     return [Path(p) for p in written]
