@@ -306,32 +306,50 @@ def _comparable(snap: Snapshot) -> dict:
     return m
 
 
-def test_same_world_params_and_seed_give_the_same_mission_and_reset_replays_it(
-    tiny, tiny_world, fast_params
-):
-    again = Session()
-    again.reset(tiny_world, fast_params, 0, "integrated")
-    end = again.run()
-    reference = tiny.snapshots[-1]
-    np.testing.assert_array_equal(again.trajectory, tiny.session.trajectory)
-    assert _comparable(end) == _comparable(reference)
-    assert (end.step, end.status, end.status_reason) == (
-        reference.step,
-        reference.status,
-        reference.status_reason,
-    )
-    assert again.reached_targets == tiny.session.reached_targets
-    np.testing.assert_array_equal(again.cloud_points[0], tiny.session.cloud_points[0])
-    np.testing.assert_array_equal(end.grid.cells, reference.grid.cells)
-    assert [(e.kind, e.text) for e in end.timeline] == [
-        (e.kind, e.text) for e in reference.timeline
-    ]
+@pytest.fixture(scope="module")
+def again(tiny_world, fast_params) -> Session:
+    """A second, independent run of the tiny mission (same world, params and seed)."""
+    session = Session()
+    session.reset(tiny_world, fast_params, 0, "integrated")
+    session.run()
+    return session
 
-    # A Reset command with the same seed (which reuses the simulator's scene and camera) replays it.
+
+def _assert_same_mission(session: Session, reference: Recorded) -> None:
+    end, ref = session.snapshot, reference.snapshots[-1]
+    np.testing.assert_array_equal(session.trajectory, reference.session.trajectory)
+    assert _comparable(end) == _comparable(ref)
+    assert (end.step, end.status, end.status_reason) == (ref.step, ref.status, ref.status_reason)
+    assert session.reached_targets == reference.session.reached_targets
+    np.testing.assert_array_equal(session.cloud_points[0], reference.session.cloud_points[0])
+    np.testing.assert_array_equal(session.cloud_points[1], reference.session.cloud_points[1])
+    np.testing.assert_array_equal(end.grid.cells, ref.grid.cells)
+    assert [(e.kind, e.text) for e in end.timeline] == [(e.kind, e.text) for e in ref.timeline]
+
+
+def test_same_world_params_and_seed_give_the_same_mission(tiny, again):
+    _assert_same_mission(again, tiny)
+
+
+def test_a_reset_command_with_the_same_seed_replays_the_mission(tiny, again):
+    """Reset reuses the simulator's scene and camera; the replay is still the same mission."""
     again.submit(Reset(seed=0))
-    replay = again.run()
-    np.testing.assert_array_equal(again.trajectory, tiny.session.trajectory)
-    assert _comparable(replay) == _comparable(reference)
+    first = again.step()
+    assert first.step == 1 and first.history[0].t_s == 0.0
+    again.run()
+    _assert_same_mission(again, tiny)
+
+
+def test_run_applies_a_reset_queued_after_the_end(tiny_world, fast_params):
+    """Commands are applied between steps, also when the mission has ended: run() must not skip them."""
+    session = Session()
+    session.reset(tiny_world, fast_params.with_updates({"mission_time_limit_s": 5.0}), 0)
+    end = session.run()
+    assert end.done
+    session.submit(Reset(params=fast_params))
+    snap = session.run(max_steps=1)
+    assert snap is not end, "run() returned the old final snapshot and left the Reset in the queue"
+    assert snap.step == 1 and not snap.done
 
 
 # --- commands ---------------------------------------------------------------------------------------
