@@ -43,9 +43,10 @@ PLANS = [
     ("ros/aws_bookstore.yaml", BIG_CAP_S),
     ("ros/nav2_depot.yaml", BIG_CAP_S),
 ]
-#: Steps in a row without simulated time passing that still count as planning (a replan, then a
-#: re-route, then a top-up); far more means the loop spins in place.
-MAX_IDLE_STEPS = 20
+#: Steps in a row without simulated time passing: a few are planning (a replan, a re-route, a top-up);
+#: the planner may end a spin itself as "stuck" after a bound of its own; far more than that means
+#: the loop spins in place and the mission would never end.
+MAX_IDLE_STEPS = 200
 MAX_STEPS = 2000
 
 

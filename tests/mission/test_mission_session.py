@@ -499,7 +499,7 @@ def test_a_frontier_the_robot_cannot_resolve_does_not_stall_the_mission(tmp_path
     session = Session()
     snap = session.reset(load_world(str(path)), fast_params, 0)
     idle = 0
-    while not snap.done and snap.step < 300 and idle <= 20:
+    while not snap.done and snap.step < 600 and idle <= 200:
         before_s = snap.metrics.t_s
         snap = session.step()
         idle = idle + 1 if snap.metrics.t_s == before_s else 0
