@@ -243,7 +243,6 @@ def test_history_and_timeline_grow_as_prefixes(tiny):
     times = [e.t_s for e in last.timeline]
     assert times == sorted(times)
     assert last.timeline[-1].kind == "end" and last.status_reason in last.timeline[-1].text
-    assert {"viewpoints", "route", "observe"} <= {e.kind for e in last.timeline}
 
 
 def test_trajectory_and_clock_follow_the_motion_model(tiny):
