@@ -12,8 +12,11 @@ observation of ``camera_pan_positions`` (7) images at each.
   :class:`~planner.mapping.cloud.VoxelCloud` (``cloud_voxel_size_m``).
 - ``camera_pipeline_over_raw``: their ratio (1.0 would mean the pipeline costs nothing on top).
 
-Raw and pipeline are timed image by image, interleaved, and each image's time is the best of a few
-sweeps (each sweep starts a fresh cloud so it repeats the same work), because this machine is shared.
+Raw and pipeline are timed image by image, interleaved (alternating which goes first), and each
+image's time is the best of a few sweeps (each sweep starts a fresh cloud so it repeats the same
+work), because this machine is shared. About 40% of ``intersects_first``'s time is trimesh's own
+input handling (float copies and ``util.unitize``, whose ``np.dot`` goes to BLAS): on a busy 2-core
+machine ``OPENBLAS_NUM_THREADS=1`` roughly doubles both rates, and leaves their ratio alone.
 Also reported: ``camera_points_per_image`` (valid pixels, mean) and ``camera_cloud_voxels`` (the cloud
 after one sweep).
 

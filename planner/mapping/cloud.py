@@ -16,9 +16,9 @@ splitmix64 hash, at most half full), vectorised with numpy. In each round every 
 slot: keys that find themselves are done; all keys that find the slot empty compete for it, the
 smallest point index wins (``np.minimum.at``) and writes its key, which makes it the new voxel's first
 point and settles its copies; every other key probes the next slot. A batch settles in a handful of
-rounds with no Python loop over points and no sort, so its cost is linear in its size and does not
-grow with the cloud (``planner.bench.camera`` measures a batch against an empty and a multi-million
-voxel cloud). Before hashing, runs of equal consecutive keys (neighbouring pixels of an image row in
+rounds with no Python loop over points and no sort, so its cost is linear in its size; the cloud's
+size only matters through the memory caches (``planner.bench.camera`` measures one image added to an
+empty cloud and to a 3-million-voxel one: about 1.4 times slower). Before hashing, runs of equal consecutive keys (neighbouring pixels of an image row in
 one voxel) are collapsed in one linear pass, and with ``row_stride`` also keys equal to the key one
 image row earlier.
 """
