@@ -99,6 +99,7 @@ def solve_ghec(
     sampling_window_m: float = 1.0,
     sampling_floor: float = 0.01,
     ilp_time_limit_s: float = 10.0,
+    threshold_of: Literal["coverable", "all"] = "coverable",
 ) -> GhecResult:
     """Choose observation viewpoints by GHEC (module docstring).
 
@@ -120,6 +121,10 @@ def solve_ghec(
             space, metres (module docstring).
         sampling_floor: probability floor as a share of the brightest window, >= 0.
         ilp_time_limit_s: time limit of each ILP solve, seconds.
+        threshold_of: "coverable" counts the threshold over the target cells some evaluated position
+            sees (the default); "all" over every target cell, capped at what the pool can see. A
+            mission uses "all": its th_c is a share of the whole informative region (II-C-1), and
+            planning to 95 % of the coverable 99 % leaves it short and forces an extra trip.
     Returns:
         The :class:`GhecResult`.
     Raises:
@@ -132,6 +137,8 @@ def solve_ghec(
         raise ValueError(
             f"target_mask must be a bool array of the grid's shape {spec.shape}, got {target_mask.shape} {target_mask.dtype}"
         )
+    if threshold_of not in ("coverable", "all"):
+        raise ValueError(f"threshold_of must be 'coverable' or 'all', got {threshold_of!r}")
     if not (0.0 < coverage_threshold <= 1.0):
         raise ValueError(f"coverage_threshold must be in (0, 1], got {coverage_threshold}")
     if solver not in ("greedy", "ilp"):
@@ -207,7 +214,8 @@ def solve_ghec(
         for cells in pool_sets:
             in_pool[cells] = True
         n_pool = int(np.count_nonzero(in_pool))
-        required = min(required_count(coverage_threshold, n_seen), n_pool)
+        base = universe.size if threshold_of == "all" else n_seen
+        required = min(required_count(coverage_threshold, base), n_pool)
         instance = reduce_instance(pool_sets, universe, coverage_threshold, required=required)
         if solver == "greedy":
             chosen = greedy_on_instance(instance)

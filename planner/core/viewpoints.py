@@ -8,7 +8,8 @@ set of observation viewpoints" (Sec. III-B):
 3. candidates V'_o-can: skeleton junctions, iterated on the uncovered free space until they cover
    th_c of the region or nothing more is found (II-C-1, Fig. 5);
 4. GHEC: auxiliary candidates sampled from the coverage map, set cover, repeated until the solution
-   stops moving (II-C-3, Figs. 7-9).
+   stops moving (II-C-3, Figs. 7-9). The threshold is a share of *all* the region's cells (as far as
+   the candidates can see them), the same measure the mission's informative coverage uses.
 
 Everything here reads only the robot's own map; randomness comes from the ``rng`` passed in.
 """
@@ -101,5 +102,6 @@ def plan_observation_viewpoints(
         hausdorff_tolerance_m=params.ghec_hausdorff_tolerance_m,
         max_iterations=params.ghec_max_iterations,
         spec=grid.spec,
+        threshold_of="all",
     )
     return ViewpointPlan(region, model, candidates, ghec)

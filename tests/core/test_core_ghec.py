@@ -223,3 +223,39 @@ def test_every_viewpoint_is_a_candidate_or_a_sample_and_threshold_is_met(scene, 
     )
     assert r.covered_fraction >= 0.9 * r.coverable_fraction - 1e-12
     assert 1 <= r.iterations <= 4 and len(r.viewpoint_counts) == r.iterations
+
+
+def test_threshold_of_all_counts_uncoverable_cells():
+    # A strip of target cells no sample or candidate can see (beyond every disc) makes the coverable
+    # share < 1; "all" must then cover more of the coverable cells than "coverable" does, and reach
+    # the threshold of all cells whenever the pool can.
+    target = TARGET.copy()
+    cover = disc_cover(SPEC, 1.6)
+    samples = SAMPLES[SAMPLES[:, 0] < 4.0]  # nothing samples the east end
+    by_coverable = solve_ghec(
+        CANDIDATES[:2], target, cover, samples, 0.9, np.random.default_rng(1), spec=SPEC
+    )
+    by_all = solve_ghec(
+        CANDIDATES[:2],
+        target,
+        cover,
+        samples,
+        0.9,
+        np.random.default_rng(1),
+        spec=SPEC,
+        threshold_of="all",
+    )
+    assert by_coverable.coverable_fraction < 1.0
+    assert by_all.covered_fraction >= min(0.9, by_all.coverable_fraction) - 1e-9
+    assert by_all.covered_fraction >= by_coverable.covered_fraction - 1e-9
+    with pytest.raises(ValueError, match="threshold_of"):
+        solve_ghec(
+            CANDIDATES,
+            TARGET,
+            COVER,
+            SAMPLES,
+            0.9,
+            np.random.default_rng(0),
+            spec=SPEC,
+            threshold_of="some",
+        )
