@@ -10,6 +10,14 @@ The package is split by role:
 - ``planner.io``: exporters (ROS maps, PLY, meshes) and the world loaders' file formats.
 """
 
+import os
+
+# The planner's arrays are small and its hot loops are numpy element-wise work and Embree; OpenBLAS's
+# worker threads only contend with them (measured: one thread doubled the camera's ray rate on this
+# 2-core machine). A user who sets the variable keeps their value; it only applies if numpy is not yet
+# imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from planner.grid import Cell, GridSpec, OccupancyGrid
 from planner.params import Params
 

@@ -214,6 +214,12 @@ class Params(BaseModel):
         description="A planned viewpoint that would now see fewer unobserved informative cells is dropped (III-B).",
     )
 
+    observation_settle_distance_m: float = Field(
+        0.0,
+        ge=0.0,
+        le=20.0,
+        description="While exploring, informative cells closer than this to unknown space wait for a later generation (0: plan every known cell, as the paper).",
+    )
     route_exploration_last: bool = Field(
         True,
         description="Order V = V_e ∪ V_o as an open path that ends at V_e, so known viewpoints are visited before the robot leaves known space (III-B; the paper does not fix the path's end).",
@@ -249,6 +255,16 @@ class Params(BaseModel):
     @property
     def max_incidence_rad(self) -> float:
         return math.radians(self.max_incidence_deg)
+
+
+#: Prefixes of the fields that describe the robot, its sensors and its maps: the simulator and the
+#: robot's map are built from them at reset, so they change only with a Reset, not mid-mission.
+RESET_ONLY_PREFIXES = ("grid_", "map_", "lidar_", "camera_", "depth_", "robot_", "cloud_")
+
+
+def reset_only(name: str) -> bool:
+    """Whether parameter ``name`` takes effect only at a Reset (see RESET_ONLY_PREFIXES)."""
+    return name.startswith(RESET_ONLY_PREFIXES)
 
 
 def validate_params(values: dict[str, Any]) -> Params:

@@ -29,6 +29,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from planner.core.coverage import CoverageModel, SensorModel
 from planner.core.frontiers import ExplorationChoice, FrontierMemory, choose_exploration_target
@@ -57,6 +58,8 @@ from planner.sim.lidar import LidarScan
 REACHED_TOLERANCE_M = 0.15
 #: Guard against a loop that neither drives nor returns (each iteration either drives or returns).
 MAX_ITERATIONS_PER_STEP = 200
+#: Planner events in a row without simulated time passing that end a mission as stuck.
+MAX_IDLE_STEPS = 50
 #: Generations beyond this on a complete map end the mission (a safety net; never reached in tests).
 MAX_TOPUP_GENERATIONS = 20
 
@@ -110,6 +113,7 @@ class MissionPlanner:
         self.timeline: list[TimelineEvent] = []
         self.compute_s: dict[str, float] = defaultdict(float)
         self.step_index = 0
+        self._idle_steps = 0
         self.last_progress_t_s = 0.0
         self._progress_key = (-1, -1)
         self._map_version = 0
@@ -143,7 +147,13 @@ class MissionPlanner:
     def advance(self, body) -> str:
         """Run the loop until the next planner event; returns the event's name."""
         self.step_index += 1
+        t_before = body.t_s
         event = self._advance(body)
+        self._idle_steps = self._idle_steps + 1 if body.t_s == t_before and event != "end" else 0
+        if self._idle_steps >= MAX_IDLE_STEPS:
+            event = self._end(
+                "stuck", f"{MAX_IDLE_STEPS} planner events in a row without the robot moving", body
+            )
         self._record(body)
         return event
 
@@ -262,16 +272,30 @@ class MissionPlanner:
         p = self.params
         t0 = time.perf_counter()
         rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
-        choice = choose_exploration_target(
-            grid,
-            graph,
-            rc,
-            self.memory,
-            cluster_distance_m=p.frontier_cluster_distance_m,
-            min_cluster_size=p.frontier_min_cluster_size,
-            snap_distance_m=p.frontier_snap_distance_m,
-            robot_radius_m=p.robot_radius_m,
-        )
+        memory = self.memory
+        for _ in range(MAX_ITERATIONS_PER_STEP):
+            choice = choose_exploration_target(
+                grid,
+                graph,
+                rc,
+                memory,
+                cluster_distance_m=p.frontier_cluster_distance_m,
+                min_cluster_size=p.frontier_min_cluster_size,
+                snap_distance_m=p.frontier_snap_distance_m,
+                robot_radius_m=p.robot_radius_m,
+            )
+            if choice.cluster is None or choice.path_length_m > REACHED_TOLERANCE_M:
+                break
+            # The robot stands on this frontier's target and the frontier is still there: the unknown
+            # cells behind it cannot be seen from here. Set it aside until the map around it changes,
+            # so the robot neither spins on it nor stops while other frontiers remain (III-A).
+            cx, cy = choice.cluster.centroid_xy_m
+            memory = choice.memory.set_aside(
+                choice.cluster,
+                f"reached its target but the frontier at ({cx:.2f}, {cy:.2f}) remains",
+                grid,
+                margin_m=p.frontier_snap_distance_m + p.robot_radius_m,
+            )
         self.compute_s["frontiers"] += time.perf_counter() - t0
         before = set(id(e) for e in self.memory.entries)
         for entry in choice.memory.entries:
@@ -351,7 +375,26 @@ class MissionPlanner:
             )
             return False
         gen_params = self.params.with_updates({"coverage_threshold": min(1.0, needed)})
-        plan = plan_observation_viewpoints(grid, self.observed, reachable, gen_params, self.rng)
+        skip = self.observed
+        settle_m = self.params.observation_settle_distance_m
+        if (
+            settle_m > 0
+            and not self.exploration_done
+            and self.choice is not None
+            and self.choice.clusters
+        ):
+            # Cells near a frontier the robot still has to explore are not settled: the walls and
+            # furniture that decide where they are best seen from are not mapped yet, so a later
+            # generation plans them.
+            frontier = np.zeros(self.spec.shape, dtype=bool)
+            for cluster in self.choice.clusters:
+                frontier[cluster.cells_rc[:, 0], cluster.cells_rc[:, 1]] = True
+            near = (
+                ndimage.distance_transform_edt(~frontier, sampling=self.spec.resolution_m)
+                < settle_m
+            )
+            skip = self.observed | near
+        plan = plan_observation_viewpoints(grid, skip, reachable, gen_params, self.rng)
         self.compute_s["viewpoints"] += time.perf_counter() - t0
         self.plan = plan
         keep = [t for t in self.route if t.kind == "exploration"]
@@ -471,7 +514,7 @@ class MissionPlanner:
         t0 = time.perf_counter()
         captures = body.capture()
         for cap in captures:
-            self.cloud.add(cap.points_xyz_m, cap.colors_rgb)
+            self.cloud.add(cap.points_xyz_m, cap.colors_rgb, row_stride=cap.image_width_px)
         self.compute_s["camera"] += time.perf_counter() - t0
         grid, _, _ = self._maps()
         region = informative_region(grid, self.params.informative_distance_m, self.observed)
@@ -527,9 +570,8 @@ class MissionPlanner:
 
     # --- snapshot --------------------------------------------------------------------------------
     def snapshot(
-        self, sim, world_name: str, seed: int, step: int, event: str, wall_time_s: float
+        self, body, world_name: str, seed: int, step: int, event: str, wall_time_s: float
     ) -> Snapshot:
-        body = sim.body
         grid, _, _ = self._maps()
         shape = self.spec.shape
         plan = self.plan

@@ -28,7 +28,7 @@ from planner.mission.commands import Command, Pause, Reset, Resume, SetParams
 from planner.mission.mission_planner import MissionPlanner
 from planner.mission.snapshot import Snapshot
 from planner.mission.strategies import make_strategy
-from planner.params import Params
+from planner.params import Params, reset_only
 from planner.sim.scene import WorldScene
 from planner.sim.simulator import Simulator
 from planner.sim.world import Pose2D, World
@@ -100,6 +100,7 @@ class Session:
         self, max_steps: int | None = None, on_step: Callable[[Snapshot], None] | None = None
     ) -> Snapshot:
         """Step until the mission ends, ``max_steps`` steps were taken, or a Pause command arrives."""
+        self._apply_pending()  # a Reset queued after the end starts the new mission here
         snap = self.snapshot
         taken = 0
         while not snap.done and (max_steps is None or taken < max_steps):
@@ -124,9 +125,21 @@ class Session:
         return snap
 
     def submit(self, command: Command) -> None:
-        """Queue a command from any thread; SetParams is validated now (ParamError names the field)."""
+        """Queue a command from any thread; SetParams is validated now (ParamError names the field).
+
+        Planner thresholds take effect at the next replan; robot, sensor and map parameters
+        (``planner.params.reset_only``) are refused here and must come with a Reset.
+        """
         if isinstance(command, SetParams):
             self._params.with_updates(command.updates)
+            fixed = sorted(name for name in command.updates if reset_only(name))
+            if fixed:
+                raise ParamError(
+                    fixed[0],
+                    command.updates[fixed[0]],
+                    "describes the robot, its sensors or its maps, which are built at reset; "
+                    "change it with a Reset (Reset(params=...)), not during a mission",
+                )
         self._queue.put(command)
 
     # --- read-only views ---------------------------------------------------------------------------
@@ -237,7 +250,7 @@ class Session:
     def _make_snapshot(self, event: str) -> Snapshot:
         assert self._planner is not None and self._sim is not None and self._world is not None
         return self._planner.snapshot(
-            sim=self._sim,
+            body=self._sim.body,
             world_name=self._world.name,
             seed=self._seed,
             step=self._step,

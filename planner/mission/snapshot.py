@@ -35,7 +35,7 @@ EMPTY_XY = frozen(np.zeros((0, 2)))
 
 @dataclass(frozen=True)
 class CloudChunk:
-    """Points the 3D cloud gained in one observation: appended once, never changed afterwards.
+    """Points the 3D cloud gained from one RGB-D image: appended once, never changed afterwards.
 
     Attributes:
         index: 0, 1, 2, ... in the order they were added.
@@ -124,7 +124,8 @@ class Snapshot:
 
     Attributes:
         step: 0 after reset, then 1, 2, ... per step.
-        event: what this step did: "reset", "replan", "target_reached", "observation", "end".
+        event: what this step did: "reset", "replan", "explore" (V_e re-chosen on the way),
+            "target_reached", "observation", "end".
         status: "running" until the mission ends; status_reason says why it ended, in words.
         pose: the robot's true pose (the sim's; localisation is not simulated).
         trail_xy_m: (T, 2) every pose the robot has been at, in order.
