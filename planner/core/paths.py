@@ -15,6 +15,13 @@ route needs: the (n+1) x (n+1) path-length matrix between the robot and n target
 (:func:`pairwise_path_lengths`). :func:`astar_path` is the paper's A* (octile heuristic, admissible and
 consistent for these costs) for a single pair; it finds the same lengths as Dijkstra (tested).
 
+A whole-map Dijkstra costs tens of milliseconds at 400 x 400, so searches that need only what is near
+stop early: every query takes ``limit_m`` (nodes beyond it come back inf, those within it get exactly
+the unlimited values), :meth:`GridGraph.path_to` grows a limit from the octile distance until it reaches
+its target, and :attr:`GridGraph.component_labels` says up front whether a path exists at all. For the
+route's ordering, :func:`coarse_pairwise_path_lengths` searches a lattice ``factor`` times coarser
+whose every path is a real fine path (lengths a little too long, never too short).
+
 :func:`smooth_path` shortens a grid path for driving by line-of-sight shortcutting. Line of sight is
 checked by exact cell traversal (:func:`segment_cells`): every cell whose closed square the segment
 between two cell centres touches, corners included, must be traversable, which is the same rule the
@@ -25,14 +32,16 @@ from __future__ import annotations
 
 import heapq
 import math
+from functools import cached_property
 
 import numpy as np
-from scipy import sparse
+from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
 from planner.grid import GridSpec
 
 SQRT2 = math.sqrt(2.0)
+_FOUR = ndimage.generate_binary_structure(2, 1)
 
 # The 8-neighbourhood as (d_row, d_col, cost in cells), in ascending flat-index order.
 _OFFSETS = (
@@ -54,6 +63,13 @@ def _check_mask(traversable: np.ndarray) -> np.ndarray:
             f"traversable must be a 2-D bool array, got {mask.dtype} shape {mask.shape}"
         )
     return mask
+
+
+def _check_limit(limit_m: float) -> float:
+    limit = float(limit_m)
+    if not limit >= 0.0:  # also refuses NaN
+        raise ValueError(f"limit_m must be >= 0 metres (inf for no limit), got {limit_m}")
+    return limit
 
 
 def _check_cells(rc: np.ndarray, shape: tuple[int, int], name: str) -> np.ndarray:
@@ -79,6 +95,60 @@ def _check_cells(rc: np.ndarray, shape: tuple[int, int], name: str) -> np.ndarra
     return cells
 
 
+def _lattice_csr(mask: np.ndarray, step: int, resolution_m: float) -> sparse.csr_matrix:
+    """The graph of the mask's cells ``(step * R, step * C)``: 8 moves of ``step`` fine cells each.
+
+    Node (R, C) exists iff fine cell ``(step * R, step * C)`` is traversable; nodes are numbered in
+    row-major order. A move is an edge iff the straight run of ``step`` fine steps is a path of the fine
+    graph (every cell on it traversable, and for a diagonal run both orthogonal cells of each fine
+    diagonal step): so every lattice path is a real fine path of the same length. ``step`` 1 is the
+    fine graph itself.
+
+    Args:
+        mask: (rows, cols) bool fine traversable mask.
+        step: lattice spacing in fine cells, >= 1.
+        resolution_m: fine cell size, metres.
+    Returns:
+        (N, N) CSR of edge lengths in metres, N the number of lattice nodes, symmetric.
+    """
+    rows, cols = mask.shape
+    lat_rows, lat_cols = -(-rows // step), -(-cols // step)
+    pad = step
+    padded = np.zeros((lat_rows * step + 2 * pad, lat_cols * step + 2 * pad), dtype=bool)
+    padded[pad : pad + rows, pad : pad + cols] = mask
+
+    def fine(dr: int, dc: int) -> np.ndarray:
+        """(lat_rows, lat_cols) view: fine cell (step R + dr, step C + dc) of every lattice node."""
+        r0, c0 = pad + dr, pad + dc
+        return padded[r0 : r0 + lat_rows * step : step, c0 : c0 + lat_cols * step : step]
+
+    nodes = fine(0, 0)
+    n = int(np.count_nonzero(nodes))
+    node_pad = np.full((lat_rows + 2, lat_cols + 2), -1, dtype=np.int32)
+    node_pad[1:-1, 1:-1][nodes] = np.arange(n, dtype=np.int32)
+    # For each node its up-to-8 neighbours in the fixed order of _OFFSETS, which (node ids being
+    # row-major) is ascending, so the CSR needs no sort. Shifted views read with the node mask give
+    # each column in node order without index arrays.
+    valid = np.empty((n, len(_OFFSETS)), dtype=bool)
+    neighbour = np.empty((n, len(_OFFSETS)), dtype=np.int32)
+    for k, (dr, dc, _) in enumerate(_OFFSETS):
+        ok = fine(step * dr, step * dc)
+        for s in range(step):
+            if s:
+                ok = ok & fine(s * dr, s * dc)
+            if dr and dc:
+                # Both orthogonal cells of a diagonal step must be traversable: no corner cutting.
+                ok = ok & fine((s + 1) * dr, s * dc) & fine(s * dr, (s + 1) * dc)
+        valid[:, k] = ok[nodes]
+        neighbour[:, k] = node_pad[1 + dr : 1 + dr + lat_rows, 1 + dc : 1 + dc + lat_cols][nodes]
+    cost = np.array([w for _, _, w in _OFFSETS]) * (step * resolution_m)
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.count_nonzero(valid, axis=1), out=indptr[1:])
+    indices = neighbour[valid]
+    data = np.broadcast_to(cost, valid.shape)[valid]
+    return sparse.csr_matrix((data, indices, indptr), shape=(n, n))
+
+
 class GridGraph:
     """The 8-connected graph of a traversable mask, built once and queried many times.
 
@@ -99,96 +169,176 @@ class GridGraph:
         self.spec = spec
         node_of = np.full(mask.shape, -1, dtype=np.int64)
         rr, cc = np.nonzero(mask)
-        node_of[rr, cc] = np.arange(rr.size)
+        n = rr.size
+        node_of[rr, cc] = np.arange(n)
         node_of.flags.writeable = False
         self.node_of = node_of
         self.cells_rc = np.stack([rr, cc], axis=1).astype(np.int64)
         self.cells_rc.flags.writeable = False
 
-        # CSR built directly: for each node its up-to-8 neighbours in the fixed order of _OFFSETS, which
-        # (node ids being row-major) is ascending, so no sort is needed.
-        n = rr.size
-        padded = np.pad(mask, 1, mode="constant", constant_values=False)
-        pr, pc = rr + 1, cc + 1
-        valid = np.zeros((n, len(_OFFSETS)), dtype=bool)
-        for k, (dr, dc, _) in enumerate(_OFFSETS):
-            ok = padded[pr + dr, pc + dc]
-            if dr and dc:
-                # Both orthogonal cells of a diagonal step must be traversable: no corner cutting.
-                ok &= padded[pr + dr, pc] & padded[pr, pc + dc]
-            valid[:, k] = ok
-        node_pad = np.full(padded.shape, -1, dtype=np.int64)
-        node_pad[pr, pc] = np.arange(n)
-        neighbour = np.stack([node_pad[pr + dr, pc + dc] for dr, dc, _ in _OFFSETS], axis=1)
-        cost = np.array([w for _, _, w in _OFFSETS]) * spec.resolution_m
-        indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))]).astype(np.int32)
-        indices = neighbour[valid].astype(np.int32)
-        data = np.broadcast_to(cost, valid.shape)[valid]
-        self.csr = sparse.csr_matrix((data, indices, indptr), shape=(n, n))
+        self.csr = _lattice_csr(mask, 1, spec.resolution_m)
 
     @property
     def n_nodes(self) -> int:
         return int(self.cells_rc.shape[0])
 
-    def node_distances_from(self, sources_rc: np.ndarray) -> np.ndarray:
+    @cached_property
+    def component_labels(self) -> np.ndarray:
+        """(rows, cols) int32 read-only: the connected component of each traversable cell (> 0), 0 elsewhere.
+
+        The graph's components are exactly the 4-connected components of the mask: a diagonal edge
+        needs both orthogonal cells traversable, so its two ends are also joined by two axis steps.
+        One labelling (~1 ms at 400 x 400) answers "is there a path at all?" for any pair, which a
+        Dijkstra only answers by exhausting the source's whole component.
+        """
+        labels, _ = ndimage.label(self.traversable, structure=_FOUR)
+        labels = labels.astype(np.int32, copy=False)
+        labels.flags.writeable = False
+        return labels
+
+    @cached_property
+    def _component_sizes(self) -> np.ndarray:
+        return np.bincount(self.component_labels.ravel())
+
+    def node_distances_from(self, sources_rc: np.ndarray, *, limit_m: float = np.inf) -> np.ndarray:
         """Path lengths from each source to every node.
 
         Args:
             sources_rc: (S, 2) or (2,) int ``(row, col)`` inside the grid. A source that is not
                 traversable is not in the graph: its row is all inf.
+            limit_m: stop each search at this path length, metres (>= 0): nodes farther away come back
+                inf. Nodes within it get exactly the unlimited search's value (see :meth:`path_cells`).
         Returns:
-            (S, N) float64 metres, inf where unreachable; columns follow :attr:`cells_rc`.
+            (S, N) float64 metres, inf where unreachable (or beyond ``limit_m``); columns follow
+            :attr:`cells_rc`.
         """
+        limit = _check_limit(limit_m)
         cells = _check_cells(sources_rc, self.spec.shape, "sources_rc")
         nodes = self.node_of[cells[:, 0], cells[:, 1]]
         out = np.full((cells.shape[0], self.n_nodes), np.inf)
         valid = nodes >= 0
         if np.any(valid) and self.n_nodes:
-            out[valid] = csgraph.dijkstra(self.csr, directed=True, indices=nodes[valid])
+            out[valid] = csgraph.dijkstra(
+                self.csr, directed=True, indices=nodes[valid], limit=limit
+            )
         return out
 
-    def distances_from(self, sources_rc: np.ndarray) -> np.ndarray:
+    def distances_from(self, sources_rc: np.ndarray, *, limit_m: float = np.inf) -> np.ndarray:
         """Distance fields from each source over the whole grid.
 
         Args:
             sources_rc: (S, 2) int ``(row, col)`` inside the grid (non-traversable: all inf).
+            limit_m: as in :meth:`node_distances_from` (cells beyond it are inf).
         Returns:
-            (S, rows, cols) float64 metres, inf where unreachable and on non-traversable cells.
+            (S, rows, cols) float64 metres, inf where unreachable (or beyond ``limit_m``) and on
+            non-traversable cells.
         """
-        node_d = self.node_distances_from(sources_rc)
+        node_d = self.node_distances_from(sources_rc, limit_m=limit_m)
         out = np.full((node_d.shape[0], *self.spec.shape), np.inf)
         out[:, self.cells_rc[:, 0], self.cells_rc[:, 1]] = node_d
         return out
 
-    def path_cells(self, source_rc: np.ndarray, target_rc: np.ndarray) -> np.ndarray | None:
-        """A shortest path between two cells.
-
-        Args:
-            source_rc, target_rc: (2,) int ``(row, col)`` inside the grid.
-        Returns:
-            (P, 2) int64 ``(row, col)`` from source to target inclusive, or None if either cell is not
-            traversable or the target cannot be reached.
-        """
+    def _end_nodes(
+        self, source_rc: np.ndarray, target_rc: np.ndarray
+    ) -> tuple[np.ndarray, int, int]:
         src = _check_cells(source_rc, self.spec.shape, "source_rc")[0]
         dst = _check_cells(target_rc, self.spec.shape, "target_rc")[0]
-        s = int(self.node_of[src[0], src[1]])
-        t = int(self.node_of[dst[0], dst[1]])
-        if s < 0 or t < 0:
-            return None
-        if s == t:
-            return src[None, :].copy()
-        dist, pred = csgraph.dijkstra(self.csr, directed=True, indices=s, return_predecessors=True)
-        if not np.isfinite(dist[t]):
-            return None
+        return src, int(self.node_of[src[0], src[1]]), int(self.node_of[dst[0], dst[1]])
+
+    def _chain(self, pred: np.ndarray, s: int, t: int) -> np.ndarray:
         chain = [t]
         while chain[-1] != s:
             chain.append(int(pred[chain[-1]]))
         return self.cells_rc[np.array(chain[::-1])].copy()
 
-    def path(self, source_rc: np.ndarray, target_rc: np.ndarray) -> np.ndarray | None:
+    def path_cells(
+        self, source_rc: np.ndarray, target_rc: np.ndarray, *, limit_m: float = np.inf
+    ) -> np.ndarray | None:
+        """A shortest path between two cells.
+
+        With a finite ``limit_m`` the search stops there. The distances it settles are exactly the
+        unlimited search's: Dijkstra gives each node the minimum over its settled neighbours u of
+        ``d(u) + w``, every neighbour on a shortest way to a node within the limit is itself within it,
+        and the floating-point sums are the same. The path may still be a different one of several
+        equally long paths (ties leave the priority queue in another order when fewer nodes are in it).
+
+        Args:
+            source_rc, target_rc: (2,) int ``(row, col)`` inside the grid.
+            limit_m: search no farther than this path length, metres (>= 0).
+        Returns:
+            (P, 2) int64 ``(row, col)`` from source to target inclusive, or None if either cell is not
+            traversable or the target cannot be reached (within ``limit_m``).
+        """
+        limit = _check_limit(limit_m)
+        src, s, t = self._end_nodes(source_rc, target_rc)
+        if s < 0 or t < 0:
+            return None
+        if s == t:
+            return src[None, :].copy()
+        dist, pred = csgraph.dijkstra(
+            self.csr, directed=True, indices=s, return_predecessors=True, limit=limit
+        )
+        if not np.isfinite(dist[t]):
+            return None
+        return self._chain(pred, s, t)
+
+    def path(
+        self, source_rc: np.ndarray, target_rc: np.ndarray, *, limit_m: float = np.inf
+    ) -> np.ndarray | None:
         """Like :meth:`path_cells`, as (P, 2) float64 (x, y) cell centres in the world frame, metres."""
-        cells = self.path_cells(source_rc, target_rc)
+        cells = self.path_cells(source_rc, target_rc, limit_m=limit_m)
         return None if cells is None else self.spec.cell_to_world(cells)
+
+    def path_to(self, source_rc: np.ndarray, target_rc: np.ndarray) -> np.ndarray | None:
+        """A shortest path between two cells, searching only as far as the target needs.
+
+        Same contract and same path length as :meth:`path_cells` (the cells may differ among equally
+        long paths). A target in another component (:attr:`component_labels`) is None at once, with no
+        search. Otherwise Dijkstra runs with a limit of 1.5 x the octile distance + 1 m (the octile
+        distance is the exact path length in open space, so an unobstructed target is found in one
+        search over a disc about that size) and doubles the limit until the target is settled; the
+        searched area grows geometrically, so the repeats cost at most a constant factor over the last
+        one. Scipy has no bidirectional or goal-directed search; the limit is what keeps the search
+        from sweeping the whole map for a near target.
+
+        Args:
+            source_rc, target_rc: (2,) int ``(row, col)`` inside the grid.
+        Returns:
+            (P, 2) int64 ``(row, col)`` from source to target inclusive, or None if either cell is not
+            traversable or there is no path.
+        """
+        src, s, t = self._end_nodes(source_rc, target_rc)
+        if s < 0 or t < 0:
+            return None
+        if s == t:
+            return src[None, :].copy()
+        labels = self.component_labels
+        dst = self.cells_rc[t]
+        label = labels[src[0], src[1]]
+        if label != labels[dst[0], dst[1]]:
+            return None
+        res = self.spec.resolution_m
+        dr, dc = abs(int(dst[0] - src[0])), abs(int(dst[1] - src[1]))
+        octile_m = (max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)) * res
+        # No path in a component of K cells is longer than K diagonal steps.
+        longest_m = float(self._component_sizes[label]) * SQRT2 * res
+        limit = 1.5 * octile_m + 1.0
+        while True:
+            if limit >= longest_m:
+                limit = np.inf
+            dist, pred, _ = csgraph.dijkstra(
+                self.csr,
+                directed=True,
+                indices=s,
+                return_predecessors=True,
+                limit=limit,
+                min_only=True,
+            )
+            if np.isfinite(dist[t]):
+                return self._chain(pred, s, t)
+            if not np.isfinite(limit):
+                return None
+            limit *= 2.0
 
 
 def distance_field(traversable: np.ndarray, source_rc: np.ndarray, spec: GridSpec) -> np.ndarray:
@@ -224,6 +374,136 @@ def pairwise_path_lengths(graph: GridGraph, points_rc: np.ndarray) -> np.ndarray
     valid = nodes >= 0
     out[:, valid] = node_d[:, nodes[valid]]
     # Both directions are the same shortest path; summation order may differ by an ulp.
+    out = np.minimum(out, out.T)
+    np.fill_diagonal(out, 0.0)
+    return out
+
+
+def coarse_pairwise_path_lengths(
+    traversable: np.ndarray, spec: GridSpec, points_rc: np.ndarray, factor: int = 2
+) -> np.ndarray:
+    """Approximate :func:`pairwise_path_lengths` on a graph ``factor`` times coarser, for route order.
+
+    The route's 2-opt only needs the path lengths to compare orders (III-B); searching a graph with
+    ``factor**2`` times fewer nodes makes each of the n Dijkstra runs about that much cheaper.
+
+    Construction (every edge is a real fine path, so no length comes out too short):
+
+    - The lattice of fine cells ``(factor * R, factor * C)`` that are traversable, with the 8 moves of
+      ``factor`` fine steps (``factor * resolution_m`` axis, ``factor * sqrt(2) * resolution_m``
+      diagonal), each an edge only if its straight run of fine steps is a path of the fine graph
+      (:func:`_lattice_csr`). Unlike blocks that need all their cells traversable, the lattice keeps
+      the runs along walls and through doors that the fine paths use.
+    - Each point becomes an extra node joined to every lattice node within ``2 * factor`` fine cells
+      of it (Chebyshev), and to every other point there, with the exact fine path length inside that
+      window.
+
+    So every result is the length of a real fine path: never shorter than the exact length (up to
+    rounding), finite only where a path exists, and exact for points close together. ``factor=1`` is
+    exact everywhere.
+
+    Error: in open space lattice paths are exactly octile, and the ends join the lattice by exact
+    fine paths; the excess comes from paths that hug a wall or pass a door off the lattice lines (up
+    to ``factor - 1`` cells aside). Measured on 200 random maps of rooms with doors 0.9-1.3 m wide
+    (robot radius 0.25 m, 0.05 m cells, 12 points each): at most 0.17 m per leg at factor 2, 0.35 m at
+    factor 3; on env_a's ground truth (15 points) 0.14 m at factor 2. The tests bound it by
+    5% + 0.2 m.
+
+    Inf pattern: a point with no lattice node reachable inside its window is cut off (inf to
+    everything), and a passage is lost if no lattice run crosses it: possible for passages narrower
+    than ``factor`` fine cells of traversable space (at factor 2 and 0.05 m cells, free gaps below
+    ``2 * radius + 0.1 m``). Doors the robot fits through comfortably keep the exact inf pattern.
+
+    Args:
+        traversable: (rows, cols) bool fine mask.
+        spec: the fine grid's geometry (``resolution_m`` scales the lengths).
+        points_rc: (n, 2) int fine ``(row, col)`` inside the grid.
+        factor: lattice spacing in fine cells, >= 1.
+    Returns:
+        (n, n) float64 metres, exactly symmetric, 0 on the diagonal, inf between points with no
+        (coarse) path; a point that is not traversable has no path to anything else.
+    """
+    mask = _check_mask(traversable)
+    if mask.shape != spec.shape:
+        raise ValueError(f"traversable shape {mask.shape} does not match spec {spec.shape}")
+    if int(factor) != factor or factor < 1:
+        raise ValueError(f"factor must be an integer >= 1, got {factor}")
+    f = int(factor)
+    cells = _check_cells(points_rc, mask.shape, "points_rc")
+    n = cells.shape[0]
+    if n == 0:
+        return np.zeros((0, 0))
+    rows, cols = mask.shape
+    lattice = mask[::f, ::f]
+    lattice_csr = _lattice_csr(mask, f, spec.resolution_m)
+    n_coarse = lattice_csr.shape[0]
+    lattice_node = np.full(lattice.shape, -1, dtype=np.int64)
+    lattice_node[lattice] = np.arange(n_coarse)
+
+    # Links of each point to the lattice and to nearby points, by fine Dijkstra in a window.
+    half = 2 * f
+    link_from: list[int] = []
+    link_to: list[int] = []
+    link_m: list[float] = []
+    point_links: dict[tuple[int, int], float] = {}
+    on_mask = mask[cells[:, 0], cells[:, 1]]
+    for i in np.flatnonzero(on_mask):
+        r, c = (int(v) for v in cells[i])
+        r0, r1 = max(0, r - half), min(rows, r + half + 1)
+        c0, c1 = max(0, c - half), min(cols, c + half + 1)
+        window = GridGraph(
+            mask[r0:r1, c0:c1], GridSpec(spec.resolution_m, 0.0, 0.0, r1 - r0, c1 - c0)
+        )
+        local = window.distances_from(np.array([r - r0, c - c0]))[0]
+        # Lattice cells inside the window: fine rows and cols that are multiples of f.
+        br = np.arange(-(-r0 // f), -(-r1 // f))
+        bc = np.arange(-(-c0 // f), -(-c1 // f))
+        gr, gc = np.meshgrid(br, bc, indexing="ij")
+        gr, gc = gr.ravel(), gc.ravel()
+        d = local[gr * f - r0, gc * f - c0]
+        node = lattice_node[gr, gc]
+        keep = (node >= 0) & np.isfinite(d)
+        link_from.extend([n_coarse + int(i)] * int(np.count_nonzero(keep)))
+        link_to.extend(node[keep].tolist())
+        link_m.extend(d[keep].tolist())
+        near = np.flatnonzero(
+            on_mask
+            & (cells[:, 0] >= r0)
+            & (cells[:, 0] < r1)
+            & (cells[:, 1] >= c0)
+            & (cells[:, 1] < c1)
+        )
+        for j in near:
+            if j == i:
+                continue
+            dj = float(local[cells[j, 0] - r0, cells[j, 1] - c0])
+            if np.isfinite(dj):
+                key = (min(int(i), int(j)), max(int(i), int(j)))
+                point_links[key] = min(dj, point_links.get(key, np.inf))
+    for (i, j), d_m in point_links.items():
+        link_from.append(n_coarse + i)
+        link_to.append(n_coarse + j)
+        link_m.append(d_m)
+
+    size = n_coarse + n
+    coo = lattice_csr.tocoo()
+    # Each link once per direction, no duplicates (a COO -> CSR conversion would add them up); explicit
+    # zero lengths (two points on one cell) stay edges for csgraph.
+    graph = sparse.csr_matrix(
+        (
+            np.concatenate([coo.data, link_m, link_m]),
+            (
+                np.concatenate([coo.row, link_from, link_to]).astype(np.int64),
+                np.concatenate([coo.col, link_to, link_from]).astype(np.int64),
+            ),
+        ),
+        shape=(size, size),
+    )
+    out = np.full((n, n), np.inf)
+    sources = np.flatnonzero(on_mask)
+    if sources.size:
+        dist = csgraph.dijkstra(graph, directed=True, indices=n_coarse + sources)
+        out[sources] = dist[:, n_coarse:]
     out = np.minimum(out, out.T)
     np.fill_diagonal(out, 0.0)
     return out

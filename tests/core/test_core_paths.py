@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from planner.core.paths import (
     GridGraph,
     astar_path,
+    coarse_pairwise_path_lengths,
     distance_field,
     line_of_sight,
     pairwise_path_lengths,
@@ -231,6 +232,267 @@ def test_astar_and_dijkstra_agree_and_paths_are_valid(mask, data):
             if s[0] and s[1]:  # no corner cutting
                 assert mask[p[0] + s[0], p[1]] and mask[p[0], p[1] + s[1]]
         assert path_length_m(spec.cell_to_world(path)) == pytest.approx(d, rel=1e-9)
+
+
+bigger_masks = st.integers(6, 24).flatmap(
+    lambda rows: st.integers(6, 24).flatmap(
+        lambda cols: st.floats(0.05, 0.45).flatmap(
+            lambda p: st.integers(0, 2**32 - 1).map(
+                lambda seed: np.random.default_rng(seed).random((rows, cols)) >= p
+            )
+        )
+    )
+)
+
+
+def _is_grid_path(mask: np.ndarray, path: np.ndarray, a, b) -> bool:
+    steps = np.diff(path, axis=0)
+    corner_ok = all(
+        mask[p[0] + s[0], p[1]] and mask[p[0], p[1] + s[1]]
+        for p, s in zip(path[:-1], steps, strict=True)
+        if s[0] and s[1]
+    )
+    return (
+        path[0].tolist() == list(a)
+        and path[-1].tolist() == list(b)
+        and bool(mask[path[:, 0], path[:, 1]].all())
+        and np.abs(steps).max(initial=0) <= 1
+        and bool((np.abs(steps).sum(axis=1) > 0).all())
+        and corner_ok
+    )
+
+
+def test_graph_edges_are_exactly_the_8_neighbourhood_without_corner_cutting():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        mask = rng.random((7, 9)) < 0.7
+        graph = GridGraph(mask, GridSpec(RES, 0.0, 0.0, 7, 9))
+        dense = graph.csr.toarray()
+        want = np.zeros_like(dense)
+        for i, (r, c) in enumerate(graph.cells_rc):
+            for dr, dc in itertools.product((-1, 0, 1), repeat=2):
+                rr, cc = r + dr, c + dc
+                if (dr, dc) == (0, 0) or not (0 <= rr < 7 and 0 <= cc < 9) or not mask[rr, cc]:
+                    continue
+                if dr and dc and not (mask[rr, c] and mask[r, cc]):
+                    continue
+                want[i, graph.node_of[rr, cc]] = math.hypot(dr, dc) * RES
+        assert np.array_equal(dense, want)
+
+
+@settings(max_examples=60, deadline=None)
+@given(mask=bigger_masks, data=st.data())
+def test_a_limited_search_equals_the_unlimited_one_within_the_limit(mask, data):
+    rows, cols = mask.shape
+    graph = GridGraph(mask, GridSpec(RES, 0.0, 0.0, rows, cols))
+    a = np.array([data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1))])
+    b = np.array([data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1))])
+    full = graph.distances_from(a[None])[0]
+    limit = data.draw(st.sampled_from([0.0, RES, 3 * RES, 0.4, 1.0, np.inf]))
+    limited = graph.distances_from(a[None], limit_m=limit)[0]
+    inside = full <= limit
+    # Bit for bit, not approximately: the settled distances are the same sums.
+    assert np.array_equal(limited[inside], full[inside])
+    assert np.isinf(limited[~inside]).all()
+    d = full[b[0], b[1]]
+    if not np.isfinite(d):
+        assert graph.path_cells(a, b, limit_m=limit) is None
+        return
+    # Any limit at least the path length gives a shortest path; a smaller one gives None.
+    for lim, found in ((d, True), (d + 0.3, True), (np.nextafter(d, 0.0), d == 0.0)):
+        cells = graph.path_cells(a, b, limit_m=lim)
+        assert (cells is not None) == found
+        if found:
+            assert _is_grid_path(mask, cells, a, b)
+            assert path_length_m(graph.spec.cell_to_world(cells)) == pytest.approx(d, rel=1e-12)
+            assert graph.path(a, b, limit_m=lim).shape == cells.shape
+
+
+@settings(max_examples=80, deadline=None)
+@given(mask=bigger_masks, data=st.data())
+def test_path_to_finds_a_shortest_path_exactly_when_path_cells_does(mask, data):
+    rows, cols = mask.shape
+    graph = GridGraph(mask, GridSpec(RES, 0.0, 0.0, rows, cols))
+    a = np.array([data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1))])
+    b = np.array([data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1))])
+    ref = graph.path_cells(a, b)
+    fast = graph.path_to(a, b)
+    assert (ref is None) == (fast is None)
+    if ref is None:
+        return
+    assert _is_grid_path(mask, fast, a, b)
+    length = path_length_m(graph.spec.cell_to_world(fast))
+    assert length == pytest.approx(path_length_m(graph.spec.cell_to_world(ref)), rel=1e-12)
+
+
+def test_path_to_grows_its_limit_round_a_long_detour():
+    # A 2 m wall with its only gap at the far end: the octile distance across is 0.3 m, the path about
+    # 4 m, so the first limit (1.5 x 0.3 + 1 m) is too short and has to double twice.
+    mask = np.ones((50, 30), dtype=bool)
+    mask[0:47, 15] = False
+    graph = GridGraph(mask, GridSpec(RES, 0.0, 0.0, 50, 30))
+    a, b = np.array([5, 12]), np.array([5, 18])
+    fast = graph.path_to(a, b)
+    d = graph.distances_from(a[None])[0][5, 18]
+    assert d > 4.0 * (1.5 * 6 * RES + 1.0) / 2
+    assert _is_grid_path(mask, fast, a, b)
+    assert path_length_m(graph.spec.cell_to_world(fast)) == pytest.approx(d, rel=1e-12)
+    # Closing the gap: another component, None without a search.
+    mask[47:, 15] = False
+    closed = GridGraph(mask, GridSpec(RES, 0.0, 0.0, 50, 30))
+    assert closed.component_labels[5, 12] != closed.component_labels[5, 18]
+    assert closed.path_to(a, b) is None
+    assert closed.path_to(a, a).tolist() == [[5, 12]]
+    assert closed.path_to(a, np.array([10, 15])) is None  # the target is in the wall
+
+
+@settings(max_examples=40, deadline=None)
+@given(mask=bigger_masks, data=st.data())
+def test_components_are_what_the_search_reaches(mask, data):
+    rows, cols = mask.shape
+    graph = GridGraph(mask, GridSpec(RES, 0.0, 0.0, rows, cols))
+    a = np.array([data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1))])
+    labels = graph.component_labels
+    assert np.array_equal(labels > 0, mask)
+    reached = np.isfinite(graph.distances_from(a[None])[0])
+    if mask[a[0], a[1]]:
+        assert np.array_equal(reached, labels == labels[a[0], a[1]])
+    else:
+        assert not reached.any()
+
+
+def test_limits_and_factors_are_validated():
+    graph = GridGraph(np.ones((4, 4), dtype=bool), GridSpec(RES, 0.0, 0.0, 4, 4))
+    for bad in (-0.1, np.nan):
+        with pytest.raises(ValueError, match="limit_m"):
+            graph.node_distances_from(np.array([0, 0]), limit_m=bad)
+        with pytest.raises(ValueError, match="limit_m"):
+            graph.path_cells(np.array([0, 0]), np.array([1, 1]), limit_m=bad)
+    with pytest.raises(ValueError, match="factor"):
+        coarse_pairwise_path_lengths(graph.traversable, graph.spec, np.array([[0, 0]]), 0)
+    with pytest.raises(ValueError, match="outside"):
+        coarse_pairwise_path_lengths(graph.traversable, graph.spec, np.array([[4, 0]]))
+
+
+# --- coarse path lengths for route order -----------------------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(mask=bigger_masks, seed=st.integers(0, 2**32 - 1))
+def test_coarse_lengths_with_factor_one_are_the_exact_ones(mask, seed):
+    rows, cols = mask.shape
+    spec = GridSpec(RES, 0.0, 0.0, rows, cols)
+    rng = np.random.default_rng(seed)
+    pts = np.stack([rng.integers(0, rows, 6), rng.integers(0, cols, 6)], axis=1)
+    pts = np.vstack([pts, pts[:1]])  # a repeated point is 0 from its twin
+    exact = pairwise_path_lengths(GridGraph(mask, spec), pts)
+    coarse = coarse_pairwise_path_lengths(mask, spec, pts, factor=1)
+    assert np.array_equal(np.isinf(coarse), np.isinf(exact))
+    finite = np.isfinite(exact)
+    np.testing.assert_allclose(coarse[finite], exact[finite], rtol=1e-12, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(mask=bigger_masks, seed=st.integers(0, 2**32 - 1), factor=st.sampled_from([2, 3]))
+def test_coarse_lengths_are_never_shorter_than_a_real_path(mask, seed, factor):
+    # Random clutter cuts many lattice runs, so this is no accuracy test: every coarse length must
+    # still be the length of some real fine path, and a pair with no path stays inf.
+    rows, cols = mask.shape
+    spec = GridSpec(RES, 0.0, 0.0, rows, cols)
+    rng = np.random.default_rng(seed)
+    pts = np.stack([rng.integers(0, rows, 8), rng.integers(0, cols, 8)], axis=1)
+    exact = pairwise_path_lengths(GridGraph(mask, spec), pts)
+    coarse = coarse_pairwise_path_lengths(mask, spec, pts, factor=factor)
+    assert np.array_equal(coarse, coarse.T) and np.all(np.diag(coarse) == 0)
+    assert np.all(np.isinf(coarse[np.isinf(exact)]))
+    finite = np.isfinite(coarse)
+    assert np.all(coarse[finite] >= exact[finite] - 1e-9)
+
+
+def _rooms(rng: np.random.Generator) -> OccupancyGrid:
+    """A house of 2-4 x 2-4 rooms (2-3.5 m) with 0.1 m walls and one or two doors 0.9-1.3 m wide
+    between neighbours, furniture blocks in some; outer wall all round. Every gap is >= 0.9 m."""
+    n_r, n_c = rng.integers(2, 5, size=2)
+    heights = rng.integers(40, 71, size=n_r)
+    widths = rng.integers(40, 71, size=n_c)
+    wall = 2
+    rows = int(heights.sum() + wall * (n_r + 1))
+    cols = int(widths.sum() + wall * (n_c + 1))
+    cells = np.full((rows, cols), Cell.OCCUPIED, dtype=np.uint8)
+    r_edges = np.concatenate([[0], np.cumsum(heights + wall)])
+    c_edges = np.concatenate([[0], np.cumsum(widths + wall)])
+    for i in range(n_r):
+        for j in range(n_c):
+            r0, c0 = r_edges[i] + wall, c_edges[j] + wall
+            cells[r0 : r0 + heights[i], c0 : c0 + widths[j]] = Cell.FREE
+            h, w = rng.integers(4, 13, size=2)
+            gap = 19  # furniture keeps more than 0.9 m from every wall: no gap narrower than a door
+            if rng.random() < 0.7 and heights[i] >= h + 2 * gap and widths[j] >= w + 2 * gap:
+                br = r0 + rng.integers(gap, heights[i] - h - gap + 1)
+                bc = c0 + rng.integers(gap, widths[j] - w - gap + 1)
+                cells[br : br + h, bc : bc + w] = Cell.OCCUPIED
+            for right in (True, False):  # doors to the neighbour right of and above this room
+                if (right and j + 1 == n_c) or (not right and i + 1 == n_r):
+                    continue
+                for _ in range(rng.integers(1, 3)):
+                    door = int(rng.integers(18, 27))  # 0.9-1.3 m
+                    span = heights[i] if right else widths[j]
+                    at = int(rng.integers(0, span - door + 1))
+                    if right:
+                        wc = c0 + widths[j]
+                        cells[r0 + at : r0 + at + door, wc : wc + wall] = Cell.FREE
+                    else:
+                        wr = r0 + heights[i]
+                        cells[wr : wr + wall, c0 + at : c0 + at + door] = Cell.FREE
+    return _grid(cells)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_coarse_lengths_are_close_upper_bounds_on_maps_of_rooms_and_doors(seed):
+    rng = np.random.default_rng(seed)
+    grid = _rooms(rng)
+    trav = traversable_mask(grid, 0.25)
+    graph = GridGraph(trav, grid.spec)
+    free = graph.cells_rc
+    pts = free[rng.choice(free.shape[0], size=12, replace=False)]
+    walls = np.argwhere(~trav)
+    pts = np.vstack(
+        [pts, walls[rng.integers(walls.shape[0])], pts[0] + 0]
+    )  # one off the mask, a twin
+    exact = pairwise_path_lengths(graph, pts)
+    coarse = coarse_pairwise_path_lengths(trav, grid.spec, pts, factor=2)
+    assert np.array_equal(coarse, coarse.T) and np.all(np.diag(coarse) == 0)
+    assert np.array_equal(np.isinf(coarse), np.isinf(exact))
+    finite = np.isfinite(exact)
+    assert finite.sum() > 12 * 12 - 12  # the rooms are connected: a real test of the lengths
+    # Every coarse path is a real fine path: never shorter; and only a few cells longer per leg.
+    assert np.all(coarse[finite] >= exact[finite] - 1e-9)
+    assert np.all(coarse[finite] <= 1.05 * exact[finite] + 0.2)
+    assert coarse[0, -1] == 0.0
+
+
+def test_coarse_lengths_lose_only_a_passage_no_lattice_run_crosses():
+    # Two open halves joined by a corridor one cell wide. At factor 2 the lattice holds the even rows
+    # and columns: a corridor on an odd row is lost (documented), one on an even row is kept exactly.
+    spec = GridSpec(RES, 0.0, 0.0, 20, 31)
+    pts = np.array([[3, 3], [16, 27]])
+    for row, kept in ((9, False), (10, True)):
+        mask = np.zeros((20, 31), dtype=bool)
+        mask[:, :12] = True
+        mask[:, 19:] = True
+        mask[row, 12:19] = True
+        exact = pairwise_path_lengths(GridGraph(mask, spec), pts)[0, 1]
+        assert np.isfinite(exact)
+        assert coarse_pairwise_path_lengths(mask, spec, pts, factor=1)[0, 1] == pytest.approx(exact)
+        d = coarse_pairwise_path_lengths(mask, spec, pts, factor=2)[0, 1]
+        assert np.isfinite(d) == kept
+        if kept:
+            assert exact - 1e-12 <= d <= exact + 2 * RES
+        # Two cells wide: some lattice row always runs through it.
+        mask[row - 1, 12:19] = True
+        wide = pairwise_path_lengths(GridGraph(mask, spec), pts)[0, 1]
+        d = coarse_pairwise_path_lengths(mask, spec, pts, factor=2)[0, 1]
+        assert wide - 1e-12 <= d <= wide + 2 * RES
 
 
 # --- exact cell traversal and smoothing ----------------------------------------------------------
