@@ -221,8 +221,8 @@ class Params(BaseModel):
         description="While exploring, informative cells closer than this to unknown space wait for a later generation (0: plan every known cell, as the paper).",
     )
     route_exploration_last: bool = Field(
-        True,
-        description="Order V = V_e ∪ V_o as an open path that ends at V_e, so known viewpoints are visited before the robot leaves known space (III-B; the paper does not fix the path's end).",
+        False,
+        description="Order V = V_e ∪ V_o as an open path that must end at V_e (visit known viewpoints before leaving known space) instead of the paper's free end (III-B).",
     )
 
     # --- mission ending (Sec. IV) -----------------------------------------------------------------
