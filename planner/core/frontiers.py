@@ -17,7 +17,10 @@ Choices where the paper is silent (each documented at its function):
   not enter (:mod:`planner.core.traversability`), so the target is the nearest traversable cell
   within ``frontier_snap_distance_m`` of the centroid that the robot can reach and that free space
   joins to the frontier nearby (not a cell behind a wall; :func:`snap_frontier_target`).
-- "Closest" is by path length on the traversable mask, not straight-line distance.
+- "Closest" is by path length on the traversable mask, not straight-line distance. Reachability is
+  the robot's connected component; the path lengths come from one Dijkstra from the robot, which
+  may stop at a few times the straight-line distance to the nearest target once that is enough to
+  prove which target is closest (:func:`select_exploration_target`, ``all_lengths=False``).
 
 A frontier that cannot be reached is set aside in a :class:`FrontierMemory` with its reason, and tried
 again once the map that decided it has changed (a fingerprint of the cells in a window around the
@@ -338,6 +341,9 @@ class ExplorationChoice:
         released: entries released by map changes since the last call (tried again this time).
         memory: the memory to pass to the next call.
         reason: why there is no target ('' when there is one).
+        search_limit_m: how far (path length, metres) the search from the robot went: inf unless
+            ``all_lengths=False`` found the closest target within a smaller limit, in which case
+            ``path_lengths_m`` is inf for the targets beyond it (they are farther than the chosen one).
     """
 
     cluster: FrontierCluster | None
@@ -350,6 +356,7 @@ class ExplorationChoice:
     released: tuple[SetAsideFrontier, ...]
     memory: FrontierMemory = field(default_factory=FrontierMemory)
     reason: str = ""
+    search_limit_m: float = math.inf
 
 
 def select_exploration_target(
@@ -361,18 +368,28 @@ def select_exploration_target(
     *,
     snap_distance_m: float,
     robot_radius_m: float,
+    all_lengths: bool = True,
 ) -> ExplorationChoice:
     """The closest frontier by path length (Yamauchi's closest-frontier strategy, III-A).
 
     Steps: release memory entries whose map changed; start from the traversable cell nearest the
-    robot (within ``snap_distance_m``); one Dijkstra gives the path length to every cell; each cluster
-    not set aside gets as target the nearest *reachable* traversable cell within ``snap_distance_m``
-    of its centroid on the frontier's side (:func:`snap_frontier_target`). A cluster with no
-    traversable cell there is set aside watching its box grown by snap distance + robot radius (the
-    cells that decide it); one whose traversable cells there are all unreachable is set aside watching
-    the whole map (reachability is global, and a change anywhere may open a way). The smallest path
-    length wins; ties go to the earlier cluster. The robot's own start cell is the nearest traversable
-    cell to it (the robot may stand inside the inflated band after a close pass).
+    robot (within ``snap_distance_m``); the robot's connected component of the graph is what it can
+    reach; each cluster not set aside gets as target the nearest *reachable* traversable cell within
+    ``snap_distance_m`` of its centroid on the frontier's side (:func:`snap_frontier_target`). A
+    cluster with no traversable cell there is set aside watching its box grown by snap distance +
+    robot radius (the cells that decide it); one whose traversable cells there are all unreachable is
+    set aside watching the whole map (reachability is global, and a change anywhere may open a way).
+    A Dijkstra from the start gives the path length to every target; the smallest wins, ties go to the
+    earlier cluster. The robot's own start cell is the nearest traversable cell to it (the robot may
+    stand inside the inflated band after a close pass).
+
+    With ``all_lengths=False`` the Dijkstra first stops at L1 = max(4 x the straight-line distance to
+    the nearest target, 4 m) and only if no target lies within L1 runs again without a limit. The
+    choice is the same as with every length: the limited search gives every node within L1 exactly
+    the unlimited value (:meth:`GridGraph.path_cells`), so every target whose path length is <= L1
+    (in particular the closest one, and any tied with it, if some target was found) has its exact
+    length, and every target not found is longer than L1, so longer than the one found. Only
+    ``path_lengths_m`` differs: inf beyond ``search_limit_m``.
 
     Args:
         clusters: from :func:`cluster_frontiers` on the same map (targets are recomputed here).
@@ -382,14 +399,42 @@ def select_exploration_target(
         memory: the previous call's ``choice.memory`` (``FrontierMemory()`` at first).
         snap_distance_m: ``Params.frontier_snap_distance_m``.
         robot_radius_m: ``Params.robot_radius_m`` (sizes the watched window).
+        all_lengths: the exact path length to every target (True), or only as far as needed to find
+            the closest (False; usually a search over a few metres instead of the whole map).
     Returns:
         The choice, with the updated memory.
     """
+    return _select(
+        tuple(clusters),
+        graph,
+        grid,
+        robot_rc,
+        memory,
+        snap_distance_m=snap_distance_m,
+        robot_radius_m=robot_radius_m,
+        all_lengths=all_lengths,
+        snapped=None,
+    )
+
+
+def _select(
+    clusters: tuple[FrontierCluster, ...],
+    graph: GridGraph,
+    grid: OccupancyGrid,
+    robot_rc: np.ndarray,
+    memory: FrontierMemory,
+    *,
+    snap_distance_m: float,
+    robot_radius_m: float,
+    all_lengths: bool,
+    snapped: list[np.ndarray | None] | None,
+) -> ExplorationChoice:
+    """:func:`select_exploration_target`; ``snapped`` may give each cluster's target on
+    ``graph.traversable`` already computed with ``snap_distance_m`` (as :func:`with_targets` does)."""
     if graph.spec != grid.spec:
         raise ValueError(f"graph spec {graph.spec} does not match grid spec {grid.spec}")
     if not (np.isfinite(snap_distance_m) and snap_distance_m >= 0):
         raise ValueError(f"snap_distance_m must be >= 0, got {snap_distance_m}")
-    clusters = tuple(clusters)
     spec = grid.spec
     memory, released = memory.refreshed(grid)
     lengths = np.full(len(clusters), np.inf)
@@ -411,14 +456,20 @@ def select_exploration_target(
             f"the robot at ({rx:.2f}, {ry:.2f}) has no traversable cell within {snap_distance_m:.2f} m",
             memory,
         )
-    field_m = graph.distances_from(start[None, :])[0]
-    reachable = np.isfinite(field_m)
+    # The start's connected component is exactly the set of cells a search from it reaches.
+    labels = graph.component_labels
+    reachable = labels == labels[start[0], start[1]]
     targets: list[np.ndarray | None] = [None] * len(clusters)
     for i, cluster in enumerate(clusters):
         if memory.lookup(cluster) is not None:
             continue
         cx, cy = cluster.centroid_xy_m
-        if snap_frontier_target(cluster, grid, graph.traversable, snap_distance_m) is None:
+        on_traversable = (
+            snapped[i]
+            if snapped is not None
+            else snap_frontier_target(cluster, grid, graph.traversable, snap_distance_m)
+        )
+        if on_traversable is None:
             memory = memory.set_aside(
                 cluster,
                 f"no traversable cell within {snap_distance_m:.2f} m of centroid ({cx:.2f}, {cy:.2f})",
@@ -426,7 +477,13 @@ def select_exploration_target(
                 margin_m=snap_distance_m + robot_radius_m,
             )
             continue
-        target = snap_frontier_target(cluster, grid, reachable, snap_distance_m)
+        # The nearest traversable candidate, if reachable, is also the nearest reachable one (and the
+        # smallest (row, col) among ties there, as it was among the larger set): no second snap.
+        target = (
+            np.asarray(on_traversable, dtype=np.int64)
+            if reachable[on_traversable[0], on_traversable[1]]
+            else snap_frontier_target(cluster, grid, reachable, snap_distance_m)
+        )
         if target is None:
             memory = memory.set_aside(
                 cluster,
@@ -437,9 +494,21 @@ def select_exploration_target(
             )
             continue
         targets[i] = target
-        lengths[i] = field_m[target[0], target[1]]
-    if not np.any(np.isfinite(lengths)):
+    found = [i for i, t in enumerate(targets) if t is not None]
+    if not found:
         return none(f"all {len(clusters)} frontier clusters are set aside", memory)
+    target_rc = np.array([targets[i] for i in found], dtype=np.int64)
+    limit_m = math.inf
+    if not all_lengths:
+        straight_m = float(np.min(np.hypot(*(target_rc - start).T))) * spec.resolution_m
+        limit_m = max(4.0 * straight_m, 4.0)
+    field_m = graph.distances_from(start[None, :], limit_m=limit_m)[0]
+    lengths[found] = field_m[target_rc[:, 0], target_rc[:, 1]]
+    if not np.any(np.isfinite(lengths)):
+        # Every target lies farther than L1 (they are all reachable): search the whole component.
+        limit_m = math.inf
+        field_m = graph.distances_from(start[None, :])[0]
+        lengths[found] = field_m[target_rc[:, 0], target_rc[:, 1]]
     best = int(np.argmin(lengths))
     target = targets[best]
     assert target is not None
@@ -454,6 +523,7 @@ def select_exploration_target(
         set_aside=aside,
         released=released,
         memory=memory,
+        search_limit_m=limit_m,
     )
 
 
@@ -467,6 +537,7 @@ def choose_exploration_target(
     min_cluster_size: int,
     snap_distance_m: float,
     robot_radius_m: float,
+    all_lengths: bool = True,
 ) -> ExplorationChoice:
     """Frontier cells, clusters and the closest reachable one in one call (III-A end to end).
 
@@ -476,7 +547,7 @@ def choose_exploration_target(
         robot_rc: (2,) int ``(row, col)`` of the robot.
         memory: the previous choice's memory.
         cluster_distance_m, min_cluster_size: th_d and th_n.
-        snap_distance_m, robot_radius_m: as in :func:`select_exploration_target`.
+        snap_distance_m, robot_radius_m, all_lengths: as in :func:`select_exploration_target`.
     """
     clusters = with_targets(
         cluster_frontiers(frontier_cells(grid), grid.spec, cluster_distance_m, min_cluster_size),
@@ -484,12 +555,15 @@ def choose_exploration_target(
         np.asarray(graph.traversable),
         snap_distance_m,
     )
-    return select_exploration_target(
-        clusters,
+    # with_targets snapped on graph.traversable with the same distance: the selection reuses that.
+    return _select(
+        tuple(clusters),
         graph,
         grid,
         robot_rc,
         memory,
         snap_distance_m=snap_distance_m,
         robot_radius_m=robot_radius_m,
+        all_lengths=all_lengths,
+        snapped=[cl.target_rc for cl in clusters],
     )

@@ -17,7 +17,7 @@ from planner.core.frontiers import (
     with_targets,
 )
 from planner.core.paths import GridGraph
-from planner.core.traversability import traversable_mask
+from planner.core.traversability import snap_to_traversable, traversable_mask
 from planner.grid import Cell, GridSpec, OccupancyGrid
 
 RES = 0.05
@@ -325,3 +325,144 @@ def test_a_chosen_target_is_traversable_reachable_and_the_closest(blocks, robot)
     assert choice.path_length_m == np.min(choice.path_lengths_m)
     dist = np.hypot(*(choice.target_rc - choice.cluster.centroid_rc))
     assert dist <= SNAP_M / RES + 1e-9
+
+
+# --- the limited search finds the same closest frontier ------------------------------------------
+
+
+def _reference_choice(grid: OccupancyGrid, robot_rc, memory: FrontierMemory):
+    """The closest-frontier rule written out plainly: one unlimited Dijkstra, reachable = finite."""
+    trav = traversable_mask(grid, RADIUS_M)
+    graph = GridGraph(trav, grid.spec)
+    clusters = with_targets(_clusters(grid, 3), grid, trav, SNAP_M)
+    memory, _ = memory.refreshed(grid)
+    lengths = np.full(len(clusters), np.inf)
+    targets = [None] * len(clusters)
+    aside = []
+    start = snap_to_traversable(trav, np.asarray(robot_rc, dtype=float), SNAP_M / RES)
+    if start is None or not clusters:
+        return None, None, lengths, aside
+    field = graph.distances_from(start[None])[0]
+    for i, cl in enumerate(clusters):
+        if memory.lookup(cl) is not None:
+            aside.append(memory.lookup(cl).reason)
+            continue
+        if snap_frontier_target(cl, grid, trav, SNAP_M) is None:
+            aside.append("no traversable cell")
+            continue
+        t = snap_frontier_target(cl, grid, np.isfinite(field), SNAP_M)
+        if t is None:
+            aside.append("unreachable")
+            continue
+        targets[i] = t
+        lengths[i] = field[t[0], t[1]]
+    if not np.isfinite(lengths).any():
+        return None, None, lengths, aside
+    best = int(np.argmin(lengths))
+    return clusters[best].key, targets[best], lengths, aside
+
+
+def _maze(seed: int, size: int = 160) -> np.ndarray:
+    """8 x 8 m of long walls with gaps and patches of unknown: detours several times the straight line."""
+    rng = np.random.default_rng(seed)
+    cells = _room(size, size)
+    for _ in range(rng.integers(2, 9)):
+        at, lo = rng.integers(5, size - 5, size=2)
+        hi = min(size - 1, lo + rng.integers(20, size))
+        if rng.random() < 0.5:
+            cells[at : at + 2, lo:hi] = Cell.OCCUPIED
+        else:
+            cells[lo:hi, at : at + 2] = Cell.OCCUPIED
+    for _ in range(rng.integers(1, 7)):
+        r, c = rng.integers(2, size - 10, size=2)
+        h, w = rng.integers(4, 30, size=2)
+        cells[r : r + h, c : c + w] = Cell.UNKNOWN
+    return cells
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), robot=st.tuples(st.integers(2, 157), st.integers(2, 157)))
+def test_the_limited_search_chooses_exactly_what_the_full_search_chooses(seed, robot):
+    grid = _grid(_maze(seed))
+    graph = GridGraph(traversable_mask(grid, RADIUS_M), grid.spec)
+    memory = FrontierMemory()
+    for _ in range(2):  # the second round starts from the first round's memory
+        key, target, lengths, aside = _reference_choice(grid, robot, memory)
+        choices = [
+            choose_exploration_target(
+                grid,
+                graph,
+                np.array(robot),
+                memory,
+                cluster_distance_m=TH_D,
+                min_cluster_size=3,
+                snap_distance_m=SNAP_M,
+                robot_radius_m=RADIUS_M,
+                all_lengths=all_lengths,
+            )
+            for all_lengths in (True, False)
+        ]
+        full, fast = choices
+        for choice in choices:
+            assert (choice.cluster is None) == (key is None)
+            assert len(choice.set_aside) == len(aside)
+            if key is None:
+                continue
+            assert choice.cluster.key == key
+            assert choice.target_rc.tolist() == target.tolist()
+            assert choice.path_length_m == lengths.min()  # bit for bit
+        assert np.array_equal(full.path_lengths_m, lengths)
+        assert full.search_limit_m == np.inf
+        within = lengths <= fast.search_limit_m
+        assert np.array_equal(fast.path_lengths_m[within], lengths[within])
+        assert np.isinf(fast.path_lengths_m[~within]).all()
+        assert [e.reason for e in fast.memory.entries] == [e.reason for e in full.memory.entries]
+        memory = full.memory
+        if full.cluster is not None:
+            memory = memory.set_aside(full.cluster, "tried", grid, margin_m=SNAP_M)
+
+
+def _corridor_map(gap_far: bool) -> OccupancyGrid:
+    """10 m x 2 m, the robot at the left end: frontier A just across a wall that ends 1 m below the
+    robot, B at the far right end. With ``gap_far`` a second wall from that end makes the way to A
+    run 2.5 m to the right and back."""
+    cells = _room(40, 200)
+    cells[1:30, 10] = Cell.OCCUPIED  # wall right of the robot, open below row 30
+    cells[5:15, 12:16] = Cell.UNKNOWN  # A: 0.25 m across the wall from the robot
+    cells[5:15, 190:194] = Cell.UNKNOWN  # B: 9 m away
+    if gap_far:
+        cells[28:30, 10:60] = Cell.OCCUPIED  # the way to A goes on to column 60 and back
+    return _grid(cells)
+
+
+def test_a_near_frontier_stops_the_search_early_and_a_far_one_searches_everything():
+    for gap_far in (False, True):
+        grid = _corridor_map(gap_far)
+        graph = GridGraph(traversable_mask(grid, RADIUS_M), grid.spec)
+        full, fast = (
+            choose_exploration_target(
+                grid,
+                graph,
+                np.array([10, 5]),
+                FrontierMemory(),
+                cluster_distance_m=TH_D,
+                min_cluster_size=TH_N,
+                snap_distance_m=SNAP_M,
+                robot_radius_m=RADIUS_M,
+                all_lengths=all_lengths,
+            )
+            for all_lengths in (True, False)
+        )
+        assert fast.cluster.key == full.cluster.key and fast.path_length_m == full.path_length_m
+        assert full.cluster.centroid_rc[1] < 20  # A wins: the detour is shorter than B
+        if not gap_far:
+            # A's path (round the wall's lower end, 2.6 m) is inside L1 = 4 m; B's 10.6 m is not.
+            assert fast.search_limit_m == 4.0
+            assert np.isfinite(full.path_lengths_m).all()
+            assert np.isinf(fast.path_lengths_m).sum() == 1
+        else:
+            # A's way round both walls is about 6 m, more than L1 = 4 m: the second search has no
+            # limit and all lengths are exact.
+            assert full.path_length_m > 4.0
+            assert fast.search_limit_m == np.inf
+            assert np.array_equal(fast.path_lengths_m, full.path_lengths_m)
