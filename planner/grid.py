@@ -39,7 +39,9 @@ class GridSpec:
             raise ValueError(f"grid must have at least one cell, got {self.rows}x{self.cols}")
 
     @classmethod
-    def covering(cls, min_xy_m: tuple[float, float], max_xy_m: tuple[float, float], resolution_m: float) -> GridSpec:
+    def covering(
+        cls, min_xy_m: tuple[float, float], max_xy_m: tuple[float, float], resolution_m: float
+    ) -> GridSpec:
         """The smallest grid of ``resolution_m`` cells whose extent contains the box [min, max]."""
         cols = max(1, int(np.ceil((max_xy_m[0] - min_xy_m[0]) / resolution_m - 1e-9)))
         rows = max(1, int(np.ceil((max_xy_m[1] - min_xy_m[1]) / resolution_m - 1e-9)))
@@ -90,7 +92,12 @@ class GridSpec:
     def contains(self, rc: np.ndarray) -> np.ndarray:
         """(...,) bool: whether each ``(row, col)`` of ``rc`` (..., 2) lies inside the grid."""
         rc = np.asarray(rc)
-        return (rc[..., 0] >= 0) & (rc[..., 0] < self.rows) & (rc[..., 1] >= 0) & (rc[..., 1] < self.cols)
+        return (
+            (rc[..., 0] >= 0)
+            & (rc[..., 0] < self.rows)
+            & (rc[..., 1] >= 0)
+            & (rc[..., 1] < self.cols)
+        )
 
     def extent_xy_m(self) -> tuple[float, float, float, float]:
         """(x_min, y_min, x_max, y_max) of the grid's outer edges, metres."""
@@ -115,7 +122,9 @@ class OccupancyGrid:
 
     def __post_init__(self) -> None:
         if self.cells.shape != self.spec.shape:
-            raise ValueError(f"cells shape {self.cells.shape} does not match spec {self.spec.shape}")
+            raise ValueError(
+                f"cells shape {self.cells.shape} does not match spec {self.spec.shape}"
+            )
         if self.cells.dtype != np.uint8:
             raise ValueError(f"cells must be uint8, got {self.cells.dtype}")
 
