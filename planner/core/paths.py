@@ -656,6 +656,57 @@ def line_of_sight(traversable: np.ndarray, a_rc: np.ndarray, b_rc: np.ndarray) -
     return bool(np.all(mask[cells[:, 0], cells[:, 1]]))
 
 
+def _sight_from(mask: np.ndarray, a_rc: np.ndarray, b_rc: np.ndarray) -> np.ndarray:
+    """:func:`line_of_sight` from one cell to many at once, for segments inside the grid.
+
+    The closed square of cell (r, c) meets the segment from a to b (cell centres) iff (r, c) lies in the
+    segment's bounding box and ``2 |dr (c - c_a) - dc (r - r_a)| <= |dr| + |dc|`` (the square's
+    half-extent along the line's normal); inside the box the segment and the infinite line meet the
+    same squares. So along the longer axis each step touches an interval of at most three cells of
+    the other axis, computed in integers; this is exactly the set :func:`segment_cells` returns.
+
+    Args:
+        mask: (rows, cols) bool.
+        a_rc: (2,) int64 ``(row, col)`` inside the grid.
+        b_rc: (K, 2) int64 ``(row, col)`` inside the grid.
+    Returns:
+        (K,) bool: every cell the segment a-b touches is True in ``mask``.
+    """
+    k = b_rc.shape[0]
+    d = b_rc - a_rc
+    col_major = np.abs(d[:, 1]) >= np.abs(d[:, 0])
+    # (major, minor) coordinates, oriented so the major axis increases from the start.
+    d_major = np.where(col_major, d[:, 1], d[:, 0])
+    d_minor = np.where(col_major, d[:, 0], d[:, 1])
+    major0 = np.where(col_major, a_rc[1], a_rc[0])
+    minor0 = np.where(col_major, a_rc[0], a_rc[1])
+    flip = d_major < 0
+    major0 = np.where(flip, major0 + d_major, major0)
+    minor0 = np.where(flip, minor0 + d_minor, minor0)
+    d_minor = np.where(flip, -d_minor, d_minor)
+    d_major = np.abs(d_major)
+    counts = d_major + 1
+    seg = np.repeat(np.arange(k), counts)
+    u = np.arange(seg.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    m = d_minor[seg]
+    h = (d_major + np.abs(d_minor))[seg]
+    den = 2 * np.maximum(d_major, 1)[seg]  # a == b: u = 0, h = 0, so v = 0 whatever den is
+    lo = -((h - 2 * m * u) // den)  # ceil((2 m u - h) / den)
+    hi = (2 * m * u + h) // den
+    lo = np.maximum(lo, np.minimum(m, 0))
+    hi = np.minimum(hi, np.maximum(m, 0))
+    major = (major0[seg] + u)[:, None]
+    minor = (minor0[seg] + lo)[:, None] + np.arange(3)
+    inside = minor <= (minor0[seg] + hi)[:, None]
+    major = np.broadcast_to(major, minor.shape)
+    cm = col_major[seg][:, None]
+    rr = np.where(cm, minor, major)[inside]
+    cc = np.where(cm, major, minor)[inside]
+    blocked = ~mask[rr, cc]
+    seg_of = np.broadcast_to(seg[:, None], minor.shape)[inside]
+    return np.bincount(seg_of[blocked], minlength=k) == 0
+
+
 def smooth_path(traversable: np.ndarray, cells_rc: np.ndarray) -> np.ndarray:
     """Line-of-sight shortcutting ("string pulling") of a grid path, for driving.
 
@@ -680,9 +731,18 @@ def smooth_path(traversable: np.ndarray, cells_rc: np.ndarray) -> np.ndarray:
     anchor = 0
     last = path.shape[0] - 1
     while anchor < last:
+        # j advances while path[j + 1] is in sight of the anchor; the sight checks go in batches
+        # (growing, since long runs in sight are common) and j stops before the first one that fails.
         j = anchor + 1
-        while j < last and line_of_sight(mask, path[anchor], path[j + 1]):
-            j += 1
+        batch = 16
+        while j < last:
+            ahead = np.arange(j + 1, min(j + batch, last) + 1)
+            seen = _sight_from(mask, path[anchor], path[ahead])
+            if not seen.all():
+                j = int(ahead[np.argmin(seen)]) - 1
+                break
+            j = int(ahead[-1])
+            batch *= 2
         keep.append(j)
         anchor = j
     return path[np.array(keep)].copy()

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from planner.core.paths import (
     GridGraph,
+    _sight_from,
     astar_path,
     coarse_pairwise_path_lengths,
     distance_field,
@@ -565,6 +566,62 @@ def test_smoothed_paths_stay_on_traversable_cells_and_are_not_longer(mask, data)
     assert (
         path_length_m(spec.cell_to_world(smooth)) <= path_length_m(spec.cell_to_world(path)) + 1e-12
     )
+
+
+def _greedy_smooth(mask: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """smooth_path's rule one sight check at a time: skip ahead while the next cell is in sight."""
+    keep, anchor, last = [0], 0, path.shape[0] - 1
+    while anchor < last:
+        j = anchor + 1
+        while j < last and line_of_sight(mask, path[anchor], path[j + 1]):
+            j += 1
+        keep.append(j)
+        anchor = j
+    return path[np.array(keep)]
+
+
+@settings(max_examples=300, deadline=None)
+@given(mask=bigger_masks, data=st.data())
+def test_batched_sight_checks_are_exactly_line_of_sight(mask, data):
+    rows, cols = mask.shape
+    a = np.array([data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1))])
+    bs = np.array(
+        data.draw(
+            st.lists(
+                st.tuples(st.integers(0, rows - 1), st.integers(0, cols - 1)),
+                min_size=1,
+                max_size=12,
+            )
+        )
+    )
+    got = _sight_from(mask, a, bs)
+    assert got.tolist() == [line_of_sight(mask, a, b) for b in bs]
+
+
+@settings(max_examples=60, deadline=None)
+@given(mask=bigger_masks, data=st.data())
+def test_smoothing_keeps_the_one_check_at_a_time_result(mask, data):
+    rows, cols = mask.shape
+    free = np.argwhere(mask)
+    if free.shape[0] < 2:
+        return
+    i = data.draw(st.integers(0, free.shape[0] - 1))
+    j = data.draw(st.integers(0, free.shape[0] - 1))
+    path = GridGraph(mask, GridSpec(RES, 0.0, 0.0, rows, cols)).path_cells(free[i], free[j])
+    if path is None:
+        return
+    assert np.array_equal(smooth_path(mask, path), _greedy_smooth(mask, path))
+
+
+def test_smoothing_a_long_open_path_in_batches():
+    # 300 cells in sight of each other: several growing batches from the first anchor, one segment.
+    mask = np.ones((5, 320), dtype=bool)
+    path = np.stack([np.full(300, 2), np.arange(300)], axis=1)
+    assert smooth_path(mask, path).tolist() == [[2, 0], [2, 299]]
+    mask[2, 150] = False
+    mask[1, 150] = False
+    detour = GridGraph(mask, GridSpec(RES, 0.0, 0.0, 5, 320)).path_cells(path[0], path[-1])
+    assert np.array_equal(smooth_path(mask, detour), _greedy_smooth(mask, detour))
 
 
 def test_smoothing_goes_around_a_wall(ascii_grid):
