@@ -34,7 +34,7 @@ from scipy import ndimage
 from planner.core.coverage import CoverageModel, SensorModel
 from planner.core.frontiers import ExplorationChoice, FrontierMemory, choose_exploration_target
 from planner.core.informative import informative_region
-from planner.core.paths import GridGraph, pairwise_path_lengths, smooth_path
+from planner.core.paths import GridGraph, coarse_pairwise_path_lengths, smooth_path
 from planner.core.tour import plan_route
 from planner.core.traversability import reachable_mask, snap_to_traversable, traversable_mask
 from planner.core.viewpoints import ViewpointPlan, plan_observation_viewpoints
@@ -207,7 +207,7 @@ class MissionPlanner:
                     body,
                 )
             t0 = time.perf_counter()
-            cells = graph.path_cells(robot_rc, target_rc) if traversable[tuple(target_rc)] else None
+            cells = graph.path_to(robot_rc, target_rc) if traversable[tuple(target_rc)] else None
             path = (
                 None if cells is None else self.spec.cell_to_world(smooth_path(traversable, cells))
             )
@@ -427,7 +427,9 @@ class MissionPlanner:
         points = np.vstack(
             [robot_rc[None, :], self.spec.world_to_cell(np.array([t.xy_m for t in self.route]))]
         )
-        dist = pairwise_path_lengths(graph, points)
+        # Route order needs only comparable lengths: a graph twice as coarse, every edge a real path
+        # (never shorter than the exact length, at most a few cm longer per leg), is 4x cheaper.
+        dist = coarse_pairwise_path_lengths(graph.traversable, self.spec, points, factor=2)
         ve_index = [i + 1 for i, t in enumerate(self.route) if t.kind == "exploration"]
         if ve_index and self.params.route_exploration_last and len(self.route) > 1:
             # Ending at V_e: a constant larger than any open path on every edge at V_e makes each
