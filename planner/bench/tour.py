@@ -10,7 +10,23 @@
 - ``tour_ms_n12`` / ``held_karp_ms_n12``: mean time of plan_route and of the exact DP at n = 12.
 - ``path_graph_build_ms_400``: building :class:`GridGraph` for a 400 x 400 map of rooms and doors;
   ``dijkstra_ms_400_30_sources``: one 30-source distance query on it; ``path_graph_nodes_400`` its size.
-- ``astar_ms_400_pair`` / ``graph_path_ms_400_pair``: one long pair by Python A* and by the graph.
+- ``astar_ms_400_pair`` / ``graph_path_ms_400_pair``: one long connected pair (about 28 m of path
+  through eight doors) by Python A* and by the graph;
+  ``path_to_ms_400``: the same pair by :meth:`GridGraph.path_to` (growing limit).
+  ``path_cells_ms_400_near`` / ``path_to_ms_400_near``: 20 pairs 1-3 m apart (a robot's next target),
+  full search against growing limit.
+
+On env_a's ground truth (400 x 400 cells, robot radius 0.25 m), the route's distance matrix for 15
+traversable points (fixed seed): ``pairwise_ms_400_15`` exact (one whole-map Dijkstra per point),
+``coarse_pairwise_ms_400_15`` by :func:`coarse_pairwise_path_lengths` (factor 2, building its lattice
+included), ``coarse_pairwise_speedup`` their ratio; ``coarse_pairwise_max_rel_error`` and
+``coarse_pairwise_max_excess_m`` the worst (coarse - exact) / exact and coarse - exact over the pairs
+(coarse is never shorter), ``coarse_pairwise_same_inf`` whether both have inf at the same pairs.
+
+The closest frontier on env_a's ground truth with everything east of x = 16 m unknown and the robot
+near (15, 12) m: ``closest_frontier_ms_env_a_full`` with every path length (``all_lengths=True``),
+``closest_frontier_ms_env_a_limited`` with the search stopped once it proves the closest
+(``all_lengths=False``, the same choice).
 """
 
 from __future__ import annotations
@@ -20,14 +36,24 @@ import time
 import numpy as np
 from scipy import ndimage
 
-from planner.core.paths import GridGraph, astar_path, pairwise_path_lengths
+from planner.core.frontiers import FrontierMemory, choose_exploration_target
+from planner.core.paths import (
+    GridGraph,
+    astar_path,
+    coarse_pairwise_path_lengths,
+    pairwise_path_lengths,
+)
 from planner.core.tour import (
     held_karp_open_path,
     nearest_neighbour_order,
     open_path_length,
     plan_route,
 )
-from planner.grid import GridSpec
+from planner.core.traversability import snap_to_traversable, traversable_mask
+from planner.grid import Cell, GridSpec, OccupancyGrid
+from planner.params import Params
+from planner.sim.ground_truth import ground_truth_grid
+from planner.sim.loaders import load_world
 
 N_TARGETS = 12
 
@@ -95,6 +121,69 @@ def _ms(fn, repeats: int) -> float:
     return float(np.mean(best) * 1e3)
 
 
+def _near_pairs(graph: GridGraph, rng: np.random.Generator, count: int) -> list[np.ndarray]:
+    """``count`` pairs of connected cells 1-3 m apart (straight line)."""
+    res = graph.spec.resolution_m
+    labels = graph.component_labels
+    pairs = []
+    while len(pairs) < count:
+        a, b = graph.cells_rc[rng.integers(graph.n_nodes, size=2)]
+        if 1.0 <= np.hypot(*(a - b)) * res <= 3.0 and labels[tuple(a)] == labels[tuple(b)]:
+            pairs.append(np.stack([a, b]))
+    return pairs
+
+
+def _env_a_figures(repeats: int) -> dict:
+    params = Params()
+    world = load_world("env_a")
+    gt = ground_truth_grid(world, params.grid_resolution_m, params.lidar_height_m)
+    trav = traversable_mask(gt, params.robot_radius_m)
+    graph = GridGraph(trav, gt.spec)
+    rng = np.random.default_rng(15)
+    points = graph.cells_rc[rng.choice(graph.n_nodes, size=15, replace=False)]
+    exact_ms = _ms(lambda: pairwise_path_lengths(graph, points), repeats)
+    coarse_ms = _ms(lambda: coarse_pairwise_path_lengths(trav, gt.spec, points), repeats)
+    exact = pairwise_path_lengths(graph, points)
+    coarse = coarse_pairwise_path_lengths(trav, gt.spec, points)
+    pair = np.isfinite(exact) & (exact > 0)
+
+    # Mid-exploration: everything east of x = 16 m unknown, the robot 1 m short of that frontier.
+    cells = gt.cells.copy()
+    cells[:, int(gt.spec.world_to_cell(np.array([16.0, 0.0]))[1]) :] = Cell.UNKNOWN
+    half = OccupancyGrid(gt.spec, cells)
+    half_trav = traversable_mask(half, params.robot_radius_m)
+    half_graph = GridGraph(half_trav, gt.spec)
+    robot_rc = snap_to_traversable(half_trav, gt.spec.world_to_cell(np.array([15.0, 12.0])), 40)
+
+    def choose(all_lengths: bool):
+        return choose_exploration_target(
+            half,
+            half_graph,
+            robot_rc,
+            FrontierMemory(),
+            cluster_distance_m=params.frontier_cluster_distance_m,
+            min_cluster_size=params.frontier_min_cluster_size,
+            snap_distance_m=params.frontier_snap_distance_m,
+            robot_radius_m=params.robot_radius_m,
+            all_lengths=all_lengths,
+        )
+
+    full, limited = choose(True), choose(False)
+    same = full.cluster is not None and limited.target_rc.tolist() == full.target_rc.tolist()
+    return {
+        "pairwise_ms_400_15": exact_ms,
+        "coarse_pairwise_ms_400_15": coarse_ms,
+        "coarse_pairwise_speedup": exact_ms / coarse_ms,
+        "coarse_pairwise_max_rel_error": float(np.max((coarse[pair] - exact[pair]) / exact[pair])),
+        "coarse_pairwise_max_excess_m": float(np.max(coarse[pair] - exact[pair])),
+        "coarse_pairwise_same_inf": bool(np.array_equal(np.isinf(coarse), np.isinf(exact))),
+        "closest_frontier_ms_env_a_full": _ms(lambda: choose(True), repeats),
+        "closest_frontier_ms_env_a_limited": _ms(lambda: choose(False), repeats),
+        "closest_frontier_same_choice": bool(same),
+        "closest_frontier_search_limit_m": limited.search_limit_m,
+    }
+
+
 def run(quick: bool) -> dict:
     rng = np.random.default_rng(20240611)
     instances = 20 if quick else 100
@@ -123,9 +212,14 @@ def run(quick: bool) -> dict:
     graph = GridGraph(mask, spec)
     sources = graph.cells_rc[np.random.default_rng(7).choice(graph.n_nodes, size=30, replace=False)]
     dijkstra_ms = _ms(lambda: graph.node_distances_from(sources), repeats)
-    a, b = np.array([5, 5]), np.array([size - 6, size - 6])
+    # Corner to far room (the corner room beyond the last walls has no door, so not size - 6).
+    a, b = np.array([5, 5]), np.array([size - 45, size - 45])
     astar_ms = _ms(lambda: astar_path(mask, spec, a, b), repeats)
     graph_path_ms = _ms(lambda: graph.path_cells(a, b), repeats)
+    path_to_ms = _ms(lambda: graph.path_to(a, b), repeats)
+    near = _near_pairs(graph, np.random.default_rng(3), 20)
+    near_cells_ms = _ms(lambda: [graph.path_cells(p, q) for p, q in near], repeats) / len(near)
+    near_to_ms = _ms(lambda: [graph.path_to(p, q) for p, q in near], repeats) / len(near)
 
     return {
         "tour_over_optimal": float(np.mean(ratios)),
@@ -140,4 +234,8 @@ def run(quick: bool) -> dict:
         "dijkstra_ms_400_30_sources": dijkstra_ms,
         "astar_ms_400_pair": astar_ms,
         "graph_path_ms_400_pair": graph_path_ms,
+        "path_to_ms_400": path_to_ms,
+        "path_cells_ms_400_near": near_cells_ms,
+        "path_to_ms_400_near": near_to_ms,
+        **_env_a_figures(repeats),
     }
