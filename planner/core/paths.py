@@ -379,6 +379,57 @@ def pairwise_path_lengths(graph: GridGraph, points_rc: np.ndarray) -> np.ndarray
     return out
 
 
+def _window_distances(
+    mask: np.ndarray, centres_rc: np.ndarray, half: int, resolution_m: float
+) -> np.ndarray:
+    """Exact path lengths on the fine graph restricted to a window around each centre.
+
+    Bellman-Ford on all windows at once (numpy over the stack, a handful of sweeps for windows this
+    small) instead of one Dijkstra per window. It reaches the same values bit for bit: with positive
+    edge lengths the equations ``d(v) = min_u fl(d(u) + w(u, v))``, ``d(centre) = 0`` have one solution,
+    which is what Dijkstra computes too.
+
+    Args:
+        mask: (rows, cols) bool fine traversable mask.
+        centres_rc: (S, 2) int64 ``(row, col)`` traversable cells inside the grid.
+        half: the window is ``2 * half + 1`` cells square, centred on the point; cells off the grid
+            are not traversable.
+        resolution_m: cell size, metres.
+    Returns:
+        (S, 2 half + 1, 2 half + 1) float64 metres; window cell (a, b) of centre (r, c) is fine cell
+        ``(r - half + a, c - half + b)``; inf where not reachable inside the window.
+    """
+    rows, cols = mask.shape
+    size = 2 * half + 1
+    padded = np.zeros((rows + 2 * half, cols + 2 * half), dtype=bool)
+    padded[half : half + rows, half : half + cols] = mask
+    span = np.arange(size)
+    win = padded[
+        (centres_rc[:, 0, None] + span)[:, :, None], (centres_rc[:, 1, None] + span)[:, None, :]
+    ]
+    dist = np.full(win.shape, np.inf)
+    dist[:, half, half] = 0.0
+    # The same edge lengths as the CSR of _lattice_csr (bit for bit).
+    cost = np.array([w for _, _, w in _OFFSETS]) * (1 * resolution_m)
+    moves = []
+    for k, (dr, dc, _) in enumerate(_OFFSETS):
+        # Edges from s = (y, x) to t = (y + dr, x + dc), as slices of the window.
+        t_r, t_c = slice(max(dr, 0), size + min(dr, 0)), slice(max(dc, 0), size + min(dc, 0))
+        s_r, s_c = slice(max(-dr, 0), size + min(-dr, 0)), slice(max(-dc, 0), size + min(-dc, 0))
+        ok = win[:, t_r, t_c] & win[:, s_r, s_c]
+        if dr and dc:
+            ok &= win[:, t_r, s_c] & win[:, s_r, t_c]  # no corner cutting
+        moves.append((t_r, t_c, s_r, s_c, ~ok, cost[k]))
+    while True:
+        before = dist.copy()
+        for t_r, t_c, s_r, s_c, blocked, w in moves:
+            step = dist[:, s_r, s_c] + w
+            step[blocked] = np.inf
+            np.minimum(dist[:, t_r, t_c], step, out=dist[:, t_r, t_c])
+        if np.array_equal(dist, before):
+            return dist
+
+
 def coarse_pairwise_path_lengths(
     traversable: np.ndarray, spec: GridSpec, points_rc: np.ndarray, factor: int = 2
 ) -> np.ndarray:
@@ -440,50 +491,36 @@ def coarse_pairwise_path_lengths(
     lattice_node = np.full(lattice.shape, -1, dtype=np.int64)
     lattice_node[lattice] = np.arange(n_coarse)
 
-    # Links of each point to the lattice and to nearby points, by fine Dijkstra in a window.
+    # Links of each point to the lattice and to nearby points: exact fine path lengths inside a
+    # window of 2 * factor cells around the point.
     half = 2 * f
-    link_from: list[int] = []
-    link_to: list[int] = []
-    link_m: list[float] = []
-    point_links: dict[tuple[int, int], float] = {}
     on_mask = mask[cells[:, 0], cells[:, 1]]
-    for i in np.flatnonzero(on_mask):
-        r, c = (int(v) for v in cells[i])
-        r0, r1 = max(0, r - half), min(rows, r + half + 1)
-        c0, c1 = max(0, c - half), min(cols, c + half + 1)
-        window = GridGraph(
-            mask[r0:r1, c0:c1], GridSpec(spec.resolution_m, 0.0, 0.0, r1 - r0, c1 - c0)
-        )
-        local = window.distances_from(np.array([r - r0, c - c0]))[0]
-        # Lattice cells inside the window: fine rows and cols that are multiples of f.
-        br = np.arange(-(-r0 // f), -(-r1 // f))
-        bc = np.arange(-(-c0 // f), -(-c1 // f))
-        gr, gc = np.meshgrid(br, bc, indexing="ij")
-        gr, gc = gr.ravel(), gc.ravel()
-        d = local[gr * f - r0, gc * f - c0]
-        node = lattice_node[gr, gc]
-        keep = (node >= 0) & np.isfinite(d)
-        link_from.extend([n_coarse + int(i)] * int(np.count_nonzero(keep)))
-        link_to.extend(node[keep].tolist())
-        link_m.extend(d[keep].tolist())
-        near = np.flatnonzero(
-            on_mask
-            & (cells[:, 0] >= r0)
-            & (cells[:, 0] < r1)
-            & (cells[:, 1] >= c0)
-            & (cells[:, 1] < c1)
-        )
-        for j in near:
-            if j == i:
-                continue
-            dj = float(local[cells[j, 0] - r0, cells[j, 1] - c0])
-            if np.isfinite(dj):
-                key = (min(int(i), int(j)), max(int(i), int(j)))
-                point_links[key] = min(dj, point_links.get(key, np.inf))
-    for (i, j), d_m in point_links.items():
-        link_from.append(n_coarse + i)
-        link_to.append(n_coarse + j)
-        link_m.append(d_m)
+    src = np.flatnonzero(on_mask)
+    local = _window_distances(mask, cells[src], half, spec.resolution_m)
+    offsets = np.arange(-half, half + 1)
+    fine_r = cells[src, 0, None] + offsets  # (S, W) fine row of each window row
+    fine_c = cells[src, 1, None] + offsets
+    lattice_r = (fine_r % f == 0) & (fine_r >= 0) & (fine_r < rows)
+    lattice_c = (fine_c % f == 0) & (fine_c >= 0) & (fine_c < cols)
+    # A finite window distance means a traversable cell, so every selected cell is a lattice node.
+    s_idx, wr, wc = np.nonzero(lattice_r[:, :, None] & lattice_c[:, None, :] & np.isfinite(local))
+    link_from = [n_coarse + src[s_idx]]
+    link_to = [lattice_node[fine_r[s_idx, wr] // f, fine_c[s_idx, wc] // f]]
+    link_m = [local[s_idx, wr, wc]]
+    # Point to point: j inside i's window; both directions are the same path (min against rounding).
+    delta = cells[src][None, :, :] - cells[src][:, None, :]  # (S, S, 2): j - i
+    near = np.all(np.abs(delta) <= half, axis=2)
+    ii, jj = np.nonzero(near)
+    pair_m = np.full((src.size, src.size), np.inf)
+    pair_m[ii, jj] = local[ii, half + delta[ii, jj, 0], half + delta[ii, jj, 1]]
+    pair_m = np.minimum(pair_m, pair_m.T)
+    ii, jj = np.nonzero(np.triu(np.isfinite(pair_m), k=1))
+    link_from.append(n_coarse + src[ii])
+    link_to.append(n_coarse + src[jj])
+    link_m.append(pair_m[ii, jj])
+    link_from = np.concatenate(link_from)
+    link_to = np.concatenate(link_to)
+    link_m = np.concatenate(link_m)
 
     size = n_coarse + n
     coo = lattice_csr.tocoo()

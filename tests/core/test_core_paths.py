@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from planner.core.paths import (
     GridGraph,
     _sight_from,
+    _window_distances,
     astar_path,
     coarse_pairwise_path_lengths,
     distance_field,
@@ -408,6 +409,27 @@ def test_coarse_lengths_are_never_shorter_than_a_real_path(mask, seed, factor):
     assert np.all(np.isinf(coarse[np.isinf(exact)]))
     finite = np.isfinite(coarse)
     assert np.all(coarse[finite] >= exact[finite] - 1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(mask=bigger_masks, seed=st.integers(0, 2**32 - 1), half=st.integers(1, 6))
+def test_window_distances_are_dijkstra_on_each_window_bit_for_bit(mask, seed, half):
+    rows, cols = mask.shape
+    free = np.argwhere(mask)
+    if free.shape[0] == 0:
+        return
+    centres = free[np.random.default_rng(seed).integers(free.shape[0], size=5)]
+    got = _window_distances(mask, centres, half, RES)
+    for (r, c), d in zip(centres, got, strict=True):
+        r0, c0 = max(0, r - half), max(0, c - half)
+        r1, c1 = min(rows, r + half + 1), min(cols, c + half + 1)
+        window = GridGraph(mask[r0:r1, c0:c1], GridSpec(RES, 0.0, 0.0, r1 - r0, c1 - c0))
+        want = np.full(d.shape, np.inf)
+        a0, b0 = r0 - (r - half), c0 - (c - half)
+        want[a0 : a0 + r1 - r0, b0 : b0 + c1 - c0] = window.distances_from(
+            np.array([r - r0, c - c0])
+        )[0]
+        assert np.array_equal(d, want)
 
 
 def _rooms(rng: np.random.Generator) -> OccupancyGrid:
