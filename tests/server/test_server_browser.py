@@ -263,20 +263,27 @@ def test_step_adds_the_steps_scene_nodes_and_benchmark(page, served):
         page.wait_for_timeout(150)  # let the step's last frames (plots, markdown) arrive
         probe = frame.evaluate("() => window.__probe")
         click_ms = probe["clicks"][clicks_before]
-        shown_ms = next(
-            t
-            for t, s in probe["trace"]
-            if t >= click_ms
-            and s["chunks"] == target["chunks"]
-            and abs(s["x"] - target["x"]) < 1e-3
-            and abs(s["y"] - target["y"]) < 1e-3
-        )
         moved = (
             abs(after["pose"]["x_m"] - before["pose"]["x_m"])
             + abs(after["pose"]["y_m"] - before["pose"]["y_m"])
             > 1e-3
         )
         visible_change = moved or after["cloud_chunks"] != before["cloud_chunks"]
+        # A step that neither moves the robot nor adds to the cloud (a replan) may change nothing the
+        # probe traces, so no trace entry after the click has to exist; its latency is not measured.
+        shown_ms = next(
+            (
+                t
+                for t, s in probe["trace"]
+                if t >= click_ms
+                and s["chunks"] == target["chunks"]
+                and abs(s["x"] - target["x"]) < 1e-3
+                and abs(s["y"] - target["y"]) < 1e-3
+            ),
+            None,
+        )
+        if visible_change:
+            assert shown_ms is not None, "the scene never showed the step's new pose or cloud"
         step_bytes = sum(n for _, n in page.frames_received[frames_before:])
         relayed = [t for t, _ in list(services.traffic.recent)[relayed_before:]]
         click_epoch_ms = origin_ms + click_ms
