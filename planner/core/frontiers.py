@@ -33,7 +33,9 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
+import cv2
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
@@ -45,6 +47,7 @@ from planner.core.traversability import snap_to_traversable
 from planner.grid import Cell, GridSpec, OccupancyGrid
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
+_FOUR_U8 = _FOUR.astype(np.uint8)
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -61,9 +64,10 @@ def frontier_cells(grid: OccupancyGrid) -> np.ndarray:
     Returns:
         (rows, cols) bool.
     """
-    unknown = grid.cells == Cell.UNKNOWN
-    near_unknown = ndimage.binary_dilation(unknown, structure=_FOUR, border_value=0)
-    return (grid.cells == Cell.FREE) & near_unknown
+    unknown = (grid.cells == Cell.UNKNOWN).view(np.uint8)
+    # The 4-neighbourhood dilation by OpenCV (a tenth of ndimage's time); off the grid counts as 0.
+    near_unknown = cv2.dilate(unknown, _FOUR_U8, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return (grid.cells == Cell.FREE) & near_unknown.view(bool)
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +90,7 @@ class FrontierCluster:
     target_rc: np.ndarray | None
     size: int
 
-    @property
+    @cached_property
     def key(self) -> tuple[int, int, int]:
         """Identity of the cluster for :class:`FrontierMemory`: (centroid row, centroid col, size)."""
         r, c = np.floor(self.centroid_rc + 0.5).astype(int)
@@ -163,6 +167,17 @@ def cluster_frontiers(
     return clusters
 
 
+def _snap_window(
+    cluster: FrontierCluster, spec: GridSpec, snap_distance_m: float
+) -> tuple[slice, slice]:
+    """The cells :func:`snap_frontier_target` looks at: the cluster's box grown by the snap distance."""
+    margin = math.ceil(snap_distance_m / spec.resolution_m) + 1
+    rows, cols = spec.shape
+    lo = np.maximum(cluster.cells_rc.min(axis=0) - margin, 0)
+    hi = np.minimum(cluster.cells_rc.max(axis=0) + margin + 1, (rows, cols))
+    return (slice(int(lo[0]), int(hi[0])), slice(int(lo[1]), int(hi[1])))
+
+
 def snap_frontier_target(
     cluster: FrontierCluster, grid: OccupancyGrid, allowed: np.ndarray, snap_distance_m: float
 ) -> np.ndarray | None:
@@ -189,13 +204,9 @@ def snap_frontier_target(
     if not (np.isfinite(snap_distance_m) and snap_distance_m >= 0):
         raise ValueError(f"snap_distance_m must be >= 0, got {snap_distance_m}")
     snap_cells = snap_distance_m / grid.spec.resolution_m
-    margin = math.ceil(snap_cells) + 1
-    rows, cols = grid.spec.shape
-    lo = np.maximum(cluster.cells_rc.min(axis=0) - margin, 0)
-    hi = np.minimum(cluster.cells_rc.max(axis=0) + margin + 1, (rows, cols))
-    window = (slice(int(lo[0]), int(hi[0])), slice(int(lo[1]), int(hi[1])))
+    window = _snap_window(cluster, grid.spec, snap_distance_m)
     labels, _ = ndimage.label(grid.cells[window] == Cell.FREE, structure=_FOUR)
-    local = cluster.cells_rc - lo
+    local = cluster.cells_rc - (window[0].start, window[1].start)
     touching = np.unique(labels[local[:, 0], local[:, 1]])
     touching = touching[touching > 0]
     near = np.zeros_like(mask)
@@ -266,8 +277,9 @@ class FrontierMemory:
 
     def lookup(self, cluster: FrontierCluster) -> SetAsideFrontier | None:
         """The entry for this cluster (same centroid cell and size), or None."""
+        key = cluster.key
         for entry in self.entries:
-            if entry.key == cluster.key:
+            if entry.key == key:
                 return entry
         return None
 
@@ -291,6 +303,18 @@ class FrontierMemory:
             margin_m: the window is the cluster's bounding box grown by this much (>= 0).
             whole_map: watch the whole map instead (for decisions that depend on all of it).
         """
+        return self._set_aside(cluster, reason, grid, margin_m, whole_map, {})
+
+    def _set_aside(
+        self,
+        cluster: FrontierCluster,
+        reason: str,
+        grid: OccupancyGrid,
+        margin_m: float,
+        whole_map: bool,
+        fingerprints: dict[tuple[int, int, int, int], tuple[str, int]],
+    ) -> FrontierMemory:
+        """:meth:`set_aside`, hashing each window of ``grid`` once per ``fingerprints`` cache."""
         if not (np.isfinite(margin_m) and margin_m >= 0):
             raise ValueError(f"margin_m must be >= 0, got {margin_m}")
         rows, cols = grid.spec.shape
@@ -306,7 +330,9 @@ class FrontierMemory:
                 max(0, int(lo[1])),
                 min(cols, int(hi[1])),
             )
-        fingerprint, known = _window_fingerprint(grid, window)
+        if window not in fingerprints:
+            fingerprints[window] = _window_fingerprint(grid, window)
+        fingerprint, known = fingerprints[window]
         entry = SetAsideFrontier(
             key=cluster.key,
             centroid_xy_m=(float(cluster.centroid_xy_m[0]), float(cluster.centroid_xy_m[1])),
@@ -321,7 +347,17 @@ class FrontierMemory:
 
     def refreshed(self, grid: OccupancyGrid) -> tuple[FrontierMemory, tuple[SetAsideFrontier, ...]]:
         """(memory without the entries whose window changed, the entries released for another try)."""
-        still = tuple(e for e in self.entries if e.still_holds(grid))
+        # Entries share windows (every reachability entry watches the whole map): hash each once.
+        current: dict[tuple[int, int, int, int], str] = {}
+        holds = []
+        for e in self.entries:
+            if grid.spec.shape != e.grid_shape:
+                holds.append(False)
+                continue
+            if e.window_rc not in current:
+                current[e.window_rc] = _window_fingerprint(grid, e.window_rc)[0]
+            holds.append(current[e.window_rc] == e.fingerprint)
+        still = tuple(e for e, ok in zip(self.entries, holds, strict=True) if ok)
         released = tuple(e for e in self.entries if e not in still)
         return FrontierMemory(still), released
 
@@ -439,6 +475,7 @@ def _select(
     memory, released = memory.refreshed(grid)
     lengths = np.full(len(clusters), np.inf)
     snap_cells = snap_distance_m / spec.resolution_m
+    fingerprints: dict[tuple[int, int, int, int], tuple[str, int]] = {}
 
     def none(reason: str, mem: FrontierMemory) -> ExplorationChoice:
         aside = tuple(e for cl in clusters if (e := mem.lookup(cl)) is not None)
@@ -470,27 +507,32 @@ def _select(
             else snap_frontier_target(cluster, grid, graph.traversable, snap_distance_m)
         )
         if on_traversable is None:
-            memory = memory.set_aside(
+            memory = memory._set_aside(
                 cluster,
                 f"no traversable cell within {snap_distance_m:.2f} m of centroid ({cx:.2f}, {cy:.2f})",
                 grid,
-                margin_m=snap_distance_m + robot_radius_m,
+                snap_distance_m + robot_radius_m,
+                False,
+                fingerprints,
             )
             continue
         # The nearest traversable candidate, if reachable, is also the nearest reachable one (and the
-        # smallest (row, col) among ties there, as it was among the larger set): no second snap.
-        target = (
-            np.asarray(on_traversable, dtype=np.int64)
-            if reachable[on_traversable[0], on_traversable[1]]
-            else snap_frontier_target(cluster, grid, reachable, snap_distance_m)
-        )
+        # smallest (row, col) among ties there, as it was among the larger set): no second snap. And
+        # with no reachable cell in the snap window at all there is no reachable candidate either.
+        if reachable[on_traversable[0], on_traversable[1]]:
+            target = np.asarray(on_traversable, dtype=np.int64)
+        elif not reachable[_snap_window(cluster, spec, snap_distance_m)].any():
+            target = None
+        else:
+            target = snap_frontier_target(cluster, grid, reachable, snap_distance_m)
         if target is None:
-            memory = memory.set_aside(
+            memory = memory._set_aside(
                 cluster,
                 f"centroid ({cx:.2f}, {cy:.2f}) is unreachable from the robot at ({rx:.2f}, {ry:.2f})",
                 grid,
-                margin_m=0.0,
-                whole_map=True,
+                0.0,
+                True,
+                fingerprints,
             )
             continue
         targets[i] = target

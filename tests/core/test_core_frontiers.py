@@ -74,6 +74,29 @@ def test_frontier_cells_are_free_cells_sharing_an_edge_with_unknown(ascii_grid):
     assert not frontier_cells(_grid(np.full((4, 4), Cell.FREE))).any()
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    cells=st.integers(1, 12).flatmap(
+        lambda r: st.integers(1, 12).flatmap(
+            lambda c: st.lists(st.sampled_from([0, 1, 2]), min_size=r * c, max_size=r * c).map(
+                lambda v: np.array(v, dtype=np.uint8).reshape(r, c)
+            )
+        )
+    )
+)
+def test_frontier_cells_match_the_definition_cell_by_cell(cells):
+    rows, cols = cells.shape
+    got = frontier_cells(_grid(cells))
+    for r in range(rows):
+        for c in range(cols):
+            near = [
+                cells[r + dr, c + dc] == Cell.UNKNOWN
+                for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+                if 0 <= r + dr < rows and 0 <= c + dc < cols
+            ]
+            assert got[r, c] == (cells[r, c] == Cell.FREE and any(near))
+
+
 def _strip(length: int) -> OccupancyGrid:
     """A room with an unknown pocket above row 14 whose frontier is exactly ``length`` cells of row 14."""
     cells = _room(22, length + 12)
