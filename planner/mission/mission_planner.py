@@ -430,6 +430,17 @@ class MissionPlanner:
         # Route order needs only comparable lengths: a graph twice as coarse, every edge a real path
         # (never shorter than the exact length, at most a few cm longer per leg), is 4x cheaper.
         dist = coarse_pairwise_path_lengths(graph.traversable, self.spec, points, factor=2)
+        lost = np.flatnonzero(~np.isfinite(dist).all(axis=1))
+        if lost.size:
+            # The coarse lattice can miss a passage only a few fine cells wide; reachability must be
+            # the fine graph's (the exploration choice used it): exact lengths for those points.
+            node_d = graph.node_distances_from(points[lost])
+            nodes = graph.node_of[points[:, 0], points[:, 1]]
+            exact = np.where(nodes >= 0, node_d[:, np.maximum(nodes, 0)], np.inf)  # (L, n)
+            dist = dist.copy()
+            dist[lost, :] = exact
+            dist[:, lost] = exact.T
+            np.fill_diagonal(dist, 0.0)
         ve_index = [i + 1 for i, t in enumerate(self.route) if t.kind == "exploration"]
         if ve_index and self.params.route_exploration_last and len(self.route) > 1:
             # Ending at V_e: a constant larger than any open path on every edge at V_e makes each
