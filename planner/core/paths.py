@@ -431,7 +431,12 @@ def _window_distances(
 
 
 def coarse_pairwise_path_lengths(
-    traversable: np.ndarray, spec: GridSpec, points_rc: np.ndarray, factor: int = 2
+    traversable: np.ndarray,
+    spec: GridSpec,
+    points_rc: np.ndarray,
+    factor: int = 2,
+    *,
+    fine_graph: GridGraph | None = None,
 ) -> np.ndarray:
     """Approximate :func:`pairwise_path_lengths` on a graph ``factor`` times coarser, for route order.
 
@@ -449,34 +454,48 @@ def coarse_pairwise_path_lengths(
       of it (Chebyshev), and to every other point there, with the exact fine path length inside that
       window.
 
+    - The lattice can miss what the fine graph has: a passage narrower than ``factor`` fine cells of
+      traversable space, or a point in such a sliver (on a robot's partial map, frontier targets
+      often are). The fine graph's connected components (one labelling) show every pair of points
+      that is joined but came out inf; for each component with such a pair one exact fine Dijkstra
+      from one of its points (the one in most such pairs) fixes them all, through that point.
+    - Finally the matrix is closed under the triangle inequality through the points
+      (Floyd-Warshall on n x n), which only shortens entries to other real path lengths.
+
     So every result is the length of a real fine path: never shorter than the exact length (up to
-    rounding), finite only where a path exists, and exact for points close together. ``factor=1`` is
-    exact everywhere.
+    rounding), and inf exactly where :func:`pairwise_path_lengths` is inf; exact for points close
+    together, and exact everywhere at ``factor=1``.
 
     Error: in open space lattice paths are exactly octile, and the ends join the lattice by exact
     fine paths; the excess comes from paths that hug a wall or pass a door off the lattice lines (up
     to ``factor - 1`` cells aside). Measured on 200 random maps of rooms with doors 0.9-1.3 m wide
     (robot radius 0.25 m, 0.05 m cells, 12 points each): at most 0.17 m per leg at factor 2, 0.35 m at
     factor 3; on env_a's ground truth (15 points) 0.14 m at factor 2. The tests bound it by
-    5% + 0.2 m.
+    5% + 0.2 m. A pair fixed through a far point may be longer (a real detour), which only happens
+    where the lattice has no way at all.
 
-    Inf pattern: a point with no lattice node reachable inside its window is cut off (inf to
-    everything), and a passage is lost if no lattice run crosses it: possible for passages narrower
-    than ``factor`` fine cells of traversable space (at factor 2 and 0.05 m cells, free gaps below
-    ``2 * radius + 0.1 m``). Doors the robot fits through comfortably keep the exact inf pattern.
+    Cost: the lattice Dijkstras (``factor**2`` times fewer nodes than the fine graph), plus, only when
+    the lattice misses a connection, one fine Dijkstra per affected component (and building the fine
+    graph's CSR unless ``fine_graph`` is given).
 
     Args:
         traversable: (rows, cols) bool fine mask.
         spec: the fine grid's geometry (``resolution_m`` scales the lengths).
         points_rc: (n, 2) int fine ``(row, col)`` inside the grid.
         factor: lattice spacing in fine cells, >= 1.
+        fine_graph: the :class:`GridGraph` of this very mask, if the caller has it: its components
+            and CSR are reused instead of computed here.
     Returns:
         (n, n) float64 metres, exactly symmetric, 0 on the diagonal, inf between points with no
-        (coarse) path; a point that is not traversable has no path to anything else.
+        path; a point that is not traversable has no path to anything else.
     """
     mask = _check_mask(traversable)
     if mask.shape != spec.shape:
         raise ValueError(f"traversable shape {mask.shape} does not match spec {spec.shape}")
+    if fine_graph is not None and (
+        fine_graph.spec != spec or not np.array_equal(fine_graph.traversable, mask)
+    ):
+        raise ValueError("fine_graph must be the GridGraph of this traversable mask and spec")
     if int(factor) != factor or factor < 1:
         raise ValueError(f"factor must be an integer >= 1, got {factor}")
     f = int(factor)
@@ -543,6 +562,57 @@ def coarse_pairwise_path_lengths(
         out[sources] = dist[:, n_coarse:]
     out = np.minimum(out, out.T)
     np.fill_diagonal(out, 0.0)
+
+    # The lattice can miss a passage, or a point in a sliver, that the fine graph has. The fine
+    # components say which pairs are joined. A point with no link at all gets its exact fine row; then
+    # for each component still holding a joined pair that came out inf, one exact fine Dijkstra from
+    # its point in most such pairs joins them all, through that point.
+    labels = (
+        fine_graph.component_labels
+        if fine_graph is not None
+        else ndimage.label(mask, structure=_FOUR)[0]
+    )
+    point_label = np.where(on_mask, labels[cells[:, 0], cells[:, 1]], 0)
+    fine = {} if fine_graph is None else {"csr": fine_graph.csr, "node": fine_graph.node_of}
+
+    def exact_rows(points: np.ndarray) -> None:
+        if "csr" not in fine:
+            fine["csr"] = _lattice_csr(mask, 1, spec.resolution_m)
+            fine["node"] = np.full(mask.shape, -1, dtype=np.int64)
+            fine["node"][mask] = np.arange(fine["csr"].shape[0])
+        node = fine["node"]
+        rows_m = csgraph.dijkstra(
+            fine["csr"], directed=True, indices=node[cells[points, 0], cells[points, 1]]
+        )
+        exact = np.where(on_mask[None, :], rows_m[:, node[cells[:, 0], cells[:, 1]]], np.inf)
+        out[points, :] = np.minimum(out[points, :], exact)
+        out[:, points] = np.minimum(out[:, points], out[points, :].T)
+        out[points, :] = out[:, points].T
+        out[points, points] = 0.0
+
+    linked = np.zeros(n, dtype=bool)
+    linked[link_from - n_coarse] = True
+    linked[link_to[link_to >= n_coarse] - n_coarse] = True
+    # (Only where its component holds another point: alone, inf is already exact.)
+    shared = np.bincount(point_label, minlength=int(point_label.max()) + 1)[point_label] > 1
+    lonely = np.flatnonzero(on_mask & ~linked & shared)
+    if lonely.size:
+        exact_rows(lonely)
+    while True:
+        missed = (
+            (point_label[:, None] == point_label[None, :])
+            & (point_label[:, None] > 0)
+            & np.isinf(out)
+        )
+        if not missed.any():
+            break
+        p = int(np.argmax(missed.sum(axis=1)))
+        exact_rows(np.array([p]))
+        np.minimum(out, out[:, p : p + 1] + out[p : p + 1, :], out=out)
+    # Closed under the triangle inequality through the points: each entry a concatenation of real
+    # paths, so still never shorter than exact, and a metric as the route's 2-opt expects.
+    for k in range(n):
+        np.minimum(out, out[:, k : k + 1] + out[k : k + 1, :], out=out)
     return out
 
 

@@ -398,7 +398,7 @@ def test_coarse_lengths_with_factor_one_are_the_exact_ones(mask, seed):
 @given(mask=bigger_masks, seed=st.integers(0, 2**32 - 1), factor=st.sampled_from([2, 3]))
 def test_coarse_lengths_are_never_shorter_than_a_real_path(mask, seed, factor):
     # Random clutter cuts many lattice runs, so this is no accuracy test: every coarse length must
-    # still be the length of some real fine path, and a pair with no path stays inf.
+    # still be the length of some real fine path, and inf exactly where there is no path.
     rows, cols = mask.shape
     spec = GridSpec(RES, 0.0, 0.0, rows, cols)
     rng = np.random.default_rng(seed)
@@ -406,9 +406,12 @@ def test_coarse_lengths_are_never_shorter_than_a_real_path(mask, seed, factor):
     exact = pairwise_path_lengths(GridGraph(mask, spec), pts)
     coarse = coarse_pairwise_path_lengths(mask, spec, pts, factor=factor)
     assert np.array_equal(coarse, coarse.T) and np.all(np.diag(coarse) == 0)
-    assert np.all(np.isinf(coarse[np.isinf(exact)]))
+    assert np.array_equal(np.isinf(coarse), np.isinf(exact))
     finite = np.isfinite(coarse)
     assert np.all(coarse[finite] >= exact[finite] - 1e-9)
+    # Closed under the triangle inequality through the points.
+    through = np.min(coarse[:, :, None] + coarse[None, :, :], axis=1)
+    assert np.all(coarse[finite] <= through[finite] + 1e-9)
 
 
 @settings(max_examples=60, deadline=None)
@@ -494,28 +497,41 @@ def test_coarse_lengths_are_close_upper_bounds_on_maps_of_rooms_and_doors(seed):
     assert coarse[0, -1] == 0.0
 
 
-def test_coarse_lengths_lose_only_a_passage_no_lattice_run_crosses():
+def test_a_passage_the_lattice_misses_is_joined_by_the_exact_fallback():
     # Two open halves joined by a corridor one cell wide. At factor 2 the lattice holds the even rows
-    # and columns: a corridor on an odd row is lost (documented), one on an even row is kept exactly.
+    # and columns: a corridor on an odd row has no lattice run, one on an even row does. Either way
+    # the result is finite (the components say the halves are joined) and never below exact.
     spec = GridSpec(RES, 0.0, 0.0, 20, 31)
-    pts = np.array([[3, 3], [16, 27]])
-    for row, kept in ((9, False), (10, True)):
+    pts = np.array([[3, 3], [16, 27], [5, 8]])
+    for row in (9, 10):
         mask = np.zeros((20, 31), dtype=bool)
         mask[:, :12] = True
         mask[:, 19:] = True
         mask[row, 12:19] = True
-        exact = pairwise_path_lengths(GridGraph(mask, spec), pts)[0, 1]
-        assert np.isfinite(exact)
-        assert coarse_pairwise_path_lengths(mask, spec, pts, factor=1)[0, 1] == pytest.approx(exact)
-        d = coarse_pairwise_path_lengths(mask, spec, pts, factor=2)[0, 1]
-        assert np.isfinite(d) == kept
-        if kept:
-            assert exact - 1e-12 <= d <= exact + 2 * RES
-        # Two cells wide: some lattice row always runs through it.
-        mask[row - 1, 12:19] = True
-        wide = pairwise_path_lengths(GridGraph(mask, spec), pts)[0, 1]
-        d = coarse_pairwise_path_lengths(mask, spec, pts, factor=2)[0, 1]
-        assert wide - 1e-12 <= d <= wide + 2 * RES
+        graph = GridGraph(mask, spec)
+        exact = pairwise_path_lengths(graph, pts)
+        assert np.isfinite(exact).all()
+        assert coarse_pairwise_path_lengths(mask, spec, pts, factor=1) == pytest.approx(exact)
+        d = coarse_pairwise_path_lengths(mask, spec, pts, factor=2)
+        assert np.all(d >= exact - 1e-12) and np.all(d <= exact + 2 * RES)
+        assert np.array_equal(d, coarse_pairwise_path_lengths(mask, spec, pts, 2, fine_graph=graph))
+    with pytest.raises(ValueError, match="fine_graph"):
+        coarse_pairwise_path_lengths(mask, spec, pts, 2, fine_graph=GridGraph(~mask, spec))
+
+
+def test_a_point_in_a_sliver_off_the_lattice_keeps_its_lengths():
+    # A one-cell strip on odd row 7 off an open room: a target there (as frontier targets on a partial
+    # map often are) has no lattice node within its window, yet it is reachable.
+    mask = np.zeros((30, 40), dtype=bool)
+    mask[12:28, 2:38] = True
+    mask[7, 2:30] = True
+    mask[7:12, 29] = True
+    spec = GridSpec(RES, 0.0, 0.0, 30, 40)
+    pts = np.array([[20, 5], [7, 3], [25, 35], [7, 10]])
+    exact = pairwise_path_lengths(GridGraph(mask, spec), pts)
+    d = coarse_pairwise_path_lengths(mask, spec, pts, factor=2)
+    assert np.isfinite(exact).all() and np.isfinite(d).all()
+    assert np.all(d >= exact - 1e-12) and np.all(d <= 1.05 * exact + 0.2)
 
 
 # --- exact cell traversal and smoothing ----------------------------------------------------------
