@@ -136,8 +136,12 @@ def test_the_mission_planner_never_names_the_ground_truth():
 
 
 def test_the_planner_side_reads_no_private_attribute_of_what_it_is_handed():
-    """No ``body._sim`` and the like: the planner uses the RobotBody's public surface only."""
-    for path in PLANNER_SIDE:
+    """No ``body._sim`` and the like: the mission planner uses the RobotBody's public surface only.
+
+    Checked where the body is handed in (the mission files); the core's modules may call their own
+    module-private helpers on their own value objects.
+    """
+    for path in (ROOT / "mission" / "mission_planner.py", ROOT / "mission" / "strategies.py"):
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
             if (
