@@ -511,31 +511,41 @@ def coarse_pairwise_path_lengths(
     lattice_node[lattice] = np.arange(n_coarse)
 
     # Links of each point to the lattice and to nearby points: exact fine path lengths inside a
-    # window of 2 * factor cells around the point.
-    half = 2 * f
+    # window of 2 * factor cells around the point. A point whose window holds no lattice node it can
+    # reach (a target in a sliver of traversable space) tries windows twice as wide, up to 16 factor.
     on_mask = mask[cells[:, 0], cells[:, 1]]
     src = np.flatnonzero(on_mask)
-    local = _window_distances(mask, cells[src], half, spec.resolution_m)
-    offsets = np.arange(-half, half + 1)
-    fine_r = cells[src, 0, None] + offsets  # (S, W) fine row of each window row
-    fine_c = cells[src, 1, None] + offsets
-    lattice_r = (fine_r % f == 0) & (fine_r >= 0) & (fine_r < rows)
-    lattice_c = (fine_c % f == 0) & (fine_c >= 0) & (fine_c < cols)
-    # A finite window distance means a traversable cell, so every selected cell is a lattice node.
-    s_idx, wr, wc = np.nonzero(lattice_r[:, :, None] & lattice_c[:, None, :] & np.isfinite(local))
-    link_from = [n_coarse + src[s_idx]]
-    link_to = [lattice_node[fine_r[s_idx, wr] // f, fine_c[s_idx, wc] // f]]
-    link_m = [local[s_idx, wr, wc]]
-    # Point to point: j inside i's window; both directions are the same path (min against rounding).
-    delta = cells[src][None, :, :] - cells[src][:, None, :]  # (S, S, 2): j - i
-    near = np.all(np.abs(delta) <= half, axis=2)
-    ii, jj = np.nonzero(near)
-    pair_m = np.full((src.size, src.size), np.inf)
-    pair_m[ii, jj] = local[ii, half + delta[ii, jj, 0], half + delta[ii, jj, 1]]
+    link_from: list[np.ndarray] = []
+    link_to: list[np.ndarray] = []
+    link_m: list[np.ndarray] = []
+    pair_m = np.full((n, n), np.inf)
+    todo, half = src, 2 * f
+    while todo.size and half <= 16 * f:
+        local = _window_distances(mask, cells[todo], half, spec.resolution_m)
+        offsets = np.arange(-half, half + 1)
+        fine_r = cells[todo, 0, None] + offsets  # (S, W) fine row of each window row
+        fine_c = cells[todo, 1, None] + offsets
+        lattice_r = (fine_r % f == 0) & (fine_r >= 0) & (fine_r < rows)
+        lattice_c = (fine_c % f == 0) & (fine_c >= 0) & (fine_c < cols)
+        # A finite window distance means a traversable cell, so each selected cell is a lattice node.
+        s_idx, wr, wc = np.nonzero(
+            lattice_r[:, :, None] & lattice_c[:, None, :] & np.isfinite(local)
+        )
+        link_from.append(n_coarse + todo[s_idx])
+        link_to.append(lattice_node[fine_r[s_idx, wr] // f, fine_c[s_idx, wc] // f])
+        link_m.append(local[s_idx, wr, wc])
+        # Point to point: j inside i's window.
+        delta = cells[src][None, :, :] - cells[todo][:, None, :]  # (T, S, 2): j - i
+        ii, jj = np.nonzero(np.all(np.abs(delta) <= half, axis=2))
+        d = local[ii, half + delta[ii, jj, 0], half + delta[ii, jj, 1]]
+        np.minimum.at(pair_m, (todo[ii], src[jj]), d)
+        todo = np.setdiff1d(todo, todo[s_idx])
+        half *= 2
+    # Both directions are the same path (min against rounding); each pair once.
     pair_m = np.minimum(pair_m, pair_m.T)
     ii, jj = np.nonzero(np.triu(np.isfinite(pair_m), k=1))
-    link_from.append(n_coarse + src[ii])
-    link_to.append(n_coarse + src[jj])
+    link_from.append(n_coarse + ii)
+    link_to.append(n_coarse + jj)
     link_m.append(pair_m[ii, jj])
     link_from = np.concatenate(link_from)
     link_to = np.concatenate(link_to)
