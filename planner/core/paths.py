@@ -452,7 +452,8 @@ def coarse_pairwise_path_lengths(
       the runs along walls and through doors that the fine paths use.
     - Each point becomes an extra node joined to every lattice node within ``2 * factor`` fine cells
       of it (Chebyshev), and to every other point there, with the exact fine path length inside that
-      window.
+      window; a point that reaches no lattice node there tries windows twice as wide, up to
+      ``16 * factor``.
 
     - The lattice can miss what the fine graph has: a passage narrower than ``factor`` fine cells of
       traversable space, or a point in such a sliver (on a robot's partial map, frontier targets
