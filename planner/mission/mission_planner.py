@@ -123,6 +123,8 @@ class MissionPlanner:
         self._graph: GridGraph | None = None
         self._region_version = -1
         self._region_mask: np.ndarray | None = None
+        self._model_key: tuple[int, int] | None = None
+        self._model: CoverageModel | None = None
 
     # --- parameters and notes --------------------------------------------------------------------
     def set_params(self, params: Params) -> None:
@@ -283,6 +285,7 @@ class MissionPlanner:
                 min_cluster_size=p.frontier_min_cluster_size,
                 snap_distance_m=p.frontier_snap_distance_m,
                 robot_radius_m=p.robot_radius_m,
+                all_lengths=False,
             )
             if choice.cluster is None or choice.path_length_m > REACHED_TOLERANCE_M:
                 break
@@ -429,18 +432,9 @@ class MissionPlanner:
         )
         # Route order needs only comparable lengths: a graph twice as coarse, every edge a real path
         # (never shorter than the exact length, at most a few cm longer per leg), is 4x cheaper.
-        dist = coarse_pairwise_path_lengths(graph.traversable, self.spec, points, factor=2)
-        lost = np.flatnonzero(~np.isfinite(dist).all(axis=1))
-        if lost.size:
-            # The coarse lattice can miss a passage only a few fine cells wide; reachability must be
-            # the fine graph's (the exploration choice used it): exact lengths for those points.
-            node_d = graph.node_distances_from(points[lost])
-            nodes = graph.node_of[points[:, 0], points[:, 1]]
-            exact = np.where(nodes >= 0, node_d[:, np.maximum(nodes, 0)], np.inf)  # (L, n)
-            dist = dist.copy()
-            dist[lost, :] = exact
-            dist[:, lost] = exact.T
-            np.fill_diagonal(dist, 0.0)
+        dist = coarse_pairwise_path_lengths(
+            graph.traversable, self.spec, points, factor=2, fine_graph=graph
+        )
         ve_index = [i + 1 for i, t in enumerate(self.route) if t.kind == "exploration"]
         if ve_index and self.params.route_exploration_last and len(self.route) > 1:
             # Ending at V_e: a constant larger than any open path on every edge at V_e makes each
@@ -467,16 +461,22 @@ class MissionPlanner:
         self.note("route", f"route of {len(self.route)} targets", body.t_s)
         return True
 
+    def _unobserved_coverage_model(self, grid: OccupancyGrid) -> CoverageModel:
+        """The coverage model of the unobserved informative cells of ``grid``, cached while neither
+        the map nor the observed cells change (it costs tens of milliseconds to build)."""
+        key = (self._map_version, int(np.count_nonzero(self.observed)))
+        if self._model_key != key:
+            region = informative_region(grid, self.params.informative_distance_m, self.observed)
+            self._model = CoverageModel(grid, region, SensorModel.from_params(self.params))
+            self._model_key = key
+        assert self._model is not None
+        return self._model
+
     def _worth_visiting(self, target: Target, grid: OccupancyGrid) -> bool:
         if self.params.observation_min_new_cells == 0:
             return True
         t0 = time.perf_counter()
-        region = informative_region(grid, self.params.informative_distance_m, self.observed)
-        gain = len(
-            CoverageModel(grid, region, SensorModel.from_params(self.params)).covered(
-                np.array(target.xy_m)
-            )
-        )
+        gain = len(self._unobserved_coverage_model(grid).covered(np.array(target.xy_m)))
         self.compute_s["viewpoints"] += time.perf_counter() - t0
         return gain >= self.params.observation_min_new_cells
 
@@ -530,9 +530,9 @@ class MissionPlanner:
             self.cloud.add(cap.points_xyz_m, cap.colors_rgb, row_stride=cap.image_width_px)
         self.compute_s["camera"] += time.perf_counter() - t0
         grid, _, _ = self._maps()
-        region = informative_region(grid, self.params.informative_distance_m, self.observed)
-        model = CoverageModel(grid, region, SensorModel.from_params(self.params))
-        covered = model.covered(np.array([body.pose.x_m, body.pose.y_m]))
+        covered = self._unobserved_coverage_model(grid).covered(
+            np.array([body.pose.x_m, body.pose.y_m])
+        )
         self.observed.flat[covered] = True
         self.visited.append((body.pose.x_m, body.pose.y_m))
         self.reached.append(
