@@ -24,6 +24,24 @@ HELP = "Serve the live planner in the browser (3D view, controls, HTTP API) at o
 WS_MAX_FRAME_BYTES = 64 * 1024 * 1024
 
 
+def uvicorn_server(app):
+    """The one uvicorn setup for the app: one worker, the sans-I/O websockets the relay needs, no
+    per-message deflate (cloud frames are binary floats), the lifespan that starts viser."""
+    import uvicorn
+
+    return uvicorn.Server(
+        uvicorn.Config(
+            app,
+            log_level="warning",
+            ws="websockets-sansio",
+            ws_max_size=WS_MAX_FRAME_BYTES,
+            ws_per_message_deflate=False,
+            lifespan="on",
+            workers=1,
+        )
+    )
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--world",
@@ -112,8 +130,6 @@ def bind_socket(host: str, port: int) -> socket.socket:
 
 
 def run(args: argparse.Namespace) -> int:
-    import uvicorn
-
     from planner.sim.loaders import load_world
     from server.app import ServeConfig, create_app
 
@@ -143,17 +159,7 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
         flush=True,
     )
-    server = uvicorn.Server(
-        uvicorn.Config(
-            app,
-            log_level="warning",
-            ws="websockets-sansio",
-            ws_max_size=WS_MAX_FRAME_BYTES,
-            ws_per_message_deflate=False,
-            lifespan="on",
-            workers=1,
-        )
-    )
+    server = uvicorn_server(app)
     try:
         server.run(sockets=[sock])
     finally:

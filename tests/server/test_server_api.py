@@ -6,7 +6,6 @@ where a test needs a comparison job it can hold still (the 409 case).
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import json
 import os
@@ -23,7 +22,6 @@ import cv2
 import httpx
 import numpy as np
 import pytest
-import uvicorn
 import viser
 from starlette.exceptions import StarletteDeprecationWarning
 
@@ -32,9 +30,9 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore", StarletteDeprecationWarning)
     from fastapi.testclient import TestClient
 import websockets.sync.client
+from server_harness import live_server
 
 from planner.commands.serve import (
-    WS_MAX_FRAME_BYTES,
     bind_socket,
     display_url,
     is_local,
@@ -409,34 +407,6 @@ def test_compare_job_runs_one_at_a_time():
 
 
 # --- a live port: the same API, the viewer relay, the CLI -------------------------------------------
-
-
-@contextlib.contextmanager
-def live_server(config: ServeConfig) -> Iterator[tuple[str, object]]:
-    """The app under uvicorn on a free 127.0.0.1 port, in a thread, as ``vantage serve`` runs it."""
-    ready = threading.Event()
-    box: dict = {}
-    app = create_app(config, on_ready=lambda s: (box.update(services=s), ready.set()))
-    sock = bind_socket("127.0.0.1", 0)
-    server = uvicorn.Server(
-        uvicorn.Config(
-            app,
-            log_level="warning",
-            ws="websockets-sansio",
-            ws_max_size=WS_MAX_FRAME_BYTES,
-            ws_per_message_deflate=False,
-        )
-    )
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    try:
-        if not ready.wait(180):
-            raise RuntimeError("server did not start")
-        yield f"http://127.0.0.1:{sock.getsockname()[1]}", box["services"]
-    finally:
-        server.should_exit = True
-        thread.join(60)
-        sock.close()
 
 
 def test_live_port_serves_the_api_and_relays_the_viewer_websocket():

@@ -12,23 +12,20 @@ browser is missing the tests fail, they do not skip.
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import json
 import statistics
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import pytest
-import uvicorn
 from playwright.sync_api import Browser, Frame, Page, sync_playwright
+from server_harness import live_server
 
-from planner.commands.serve import WS_MAX_FRAME_BYTES, bind_socket
 from planner.params import Params
-from server.app import ServeConfig, create_app
+from server.app import ServeConfig
 from server.runner import StepOnce
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -56,33 +53,6 @@ BENCH_STEPS = 6
 VIEWPORT = {"width": 1280, "height": 800}
 #: Wire size of one cloud point: float32 xyz + uint8 rgb.
 BYTES_PER_POINT = 15
-
-
-@contextlib.contextmanager
-def live_server(config: ServeConfig) -> Iterator[tuple[str, object]]:
-    ready = threading.Event()
-    box: dict = {}
-    app = create_app(config, on_ready=lambda s: (box.update(services=s), ready.set()))
-    sock = bind_socket("127.0.0.1", 0)
-    server = uvicorn.Server(
-        uvicorn.Config(
-            app,
-            log_level="warning",
-            ws="websockets-sansio",
-            ws_max_size=WS_MAX_FRAME_BYTES,
-            ws_per_message_deflate=False,
-        )
-    )
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    try:
-        if not ready.wait(180):
-            raise RuntimeError("server did not start")
-        yield f"http://127.0.0.1:{sock.getsockname()[1]}", box["services"]
-    finally:
-        server.should_exit = True
-        thread.join(60)
-        sock.close()
 
 
 @pytest.fixture(scope="module")
