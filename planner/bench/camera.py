@@ -63,7 +63,6 @@ def run(quick: bool) -> dict:
     truth = ground_truth_grid(world, params.grid_resolution_m, params.lidar_height_m)
     poses = bench_poses(clearance_m(truth), truth.spec.cell_to_world, 1 if quick else 3)
     camera = RgbdCamera.from_params(scene.mesh, params)
-    intersector = scene.mesh.ray
     pans = [
         2.0 * math.pi * k / params.camera_pan_positions for k in range(params.camera_pan_positions)
     ]
@@ -77,18 +76,18 @@ def run(quick: bool) -> dict:
     for sweep in range(sweeps):
         cloud = VoxelCloud(params.cloud_voxel_size_m)
         for i, (pose, pan) in enumerate(images):
-            origins = np.broadcast_to(camera.origin(pose), (camera.pixel_count, 3))
+            origins = camera.embree_origins(camera.origin(pose))
             dirs = camera.ray_directions(pose, pan)
             # Alternate which of the two goes first, so neither always finds the caches warm.
             raw_first = sweep % 2 == 0
             if raw_first:
-                raw_t = _time_raw(intersector, origins, dirs)
+                raw_t = _time_raw(camera.embree_scene, origins, dirs)
             t0 = time.perf_counter()
             capture = camera.capture(pose, pan)
             cloud.add(capture.points_xyz_m, capture.colors_rgb, row_stride=capture.image_width_px)
             pipe_t = time.perf_counter() - t0
             if not raw_first:
-                raw_t = _time_raw(intersector, origins, dirs)
+                raw_t = _time_raw(camera.embree_scene, origins, dirs)
             raw_s[i] = min(raw_s[i], raw_t)
             pipe_s[i] = min(pipe_s[i], pipe_t)
             points[i] = len(capture)
@@ -116,10 +115,10 @@ def run(quick: bool) -> dict:
     }
 
 
-def _time_raw(intersector, origins: np.ndarray, dirs: np.ndarray) -> float:
-    """Seconds for one bare ``intersects_first`` on the rays."""
+def _time_raw(embree_scene, origins: np.ndarray, dirs: np.ndarray) -> float:
+    """Seconds for one bare Embree first-hit query on the rays (prepared float32 arrays)."""
     t0 = time.perf_counter()
-    intersector.intersects_first(origins, dirs)
+    embree_scene.run(origins, dirs)
     return time.perf_counter() - t0
 
 

@@ -3,7 +3,7 @@
 The paper builds its 3D map from Kinect images taken at the observation viewpoints: depth range
 0.5-8 m, 57 degrees horizontal field of view, seven pan positions per viewpoint (Sec. II-C-2, III-C).
 This module produces those images as coloured points in the world frame: one ray per pixel is cast
-into the scene mesh with Embree (``trimesh.ray.ray_pyembree``), the first triangle hit gives the point
+into the scene mesh with Embree (embreex, called directly), the first triangle hit gives the point
 (exact ray-plane intersection with that triangle) and its colour (the face's colour), and a pixel is
 kept only when its depth lies in ``[min_range_m, max_range_m]``. Depth is measured along the optical
 axis, as a Kinect reports it (not along the ray). Noise, lens distortion and the IR/RGB baseline are
@@ -85,7 +85,7 @@ class RgbdCamera:
         mount_height_m: height of the optical centre above the floor (z = 0).
         tilt_rad: pitch, in [-pi/2, pi/2]; negative looks down.
     Raises:
-        ValueError: for a bad argument, or when trimesh's ray backend is not Embree (embreex missing).
+        ValueError: for a bad argument, or when embreex (Embree) is not installed.
     """
 
     def __init__(
@@ -120,12 +120,11 @@ class RgbdCamera:
             raise ValueError(f"tilt_rad must be in [-pi/2, pi/2], got {tilt_rad}")
         if len(mesh.faces) == 0:
             raise ValueError("mesh has no faces")
-        intersector = mesh.ray
-        # (Compared by module name: without embreex, trimesh.ray.ray_pyembree does not import.)
-        if type(intersector).__module__ != "trimesh.ray.ray_pyembree":
-            raise ValueError(
-                f"trimesh's ray backend is {type(intersector).__name__}, not Embree: install embreex"
-            )
+        try:
+            from embreex import rtcore_scene
+            from embreex.mesh_construction import TriangleMesh
+        except ImportError as exc:  # pragma: no cover - embreex is a dependency
+            raise ValueError("the RGB-D camera needs Embree: install embreex") from exc
         self.mesh = mesh
         self.width_px = int(width_px)
         self.height_px = int(height_px)
@@ -135,9 +134,21 @@ class RgbdCamera:
         self.max_range_m = float(max_range_m)
         self.mount_height_m = float(mount_height_m)
         self.tilt_rad = float(tilt_rad)
-        self._intersector = intersector
+        # Embree directly (trimesh's wrapper re-normalises and copies every ray, ~40% of a cast):
+        # float32 vertices shifted to the mesh's lower corner, as trimesh does, for precision.
+        vertices = np.asarray(mesh.vertices, dtype=np.float64)
+        #: (3,) float64 world-frame offset of Embree's coordinates (Embree point = world - shift).
+        self.embree_shift_m = vertices.min(axis=0)
+        #: The Embree scene of ``mesh``: ``embree_scene.run(origins, directions)`` with float32
+        #: (N, 3) arrays in shifted coordinates and unit directions gives the first face hit, -1 none.
+        self.embree_scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(
+            scene=self.embree_scene,
+            vertices=(vertices - self.embree_shift_m).astype(np.float32),
+            indices=np.asarray(mesh.faces, dtype=np.int32),
+        )
         # Build Embree's BVH now, not inside the first capture.
-        intersector.intersects_first(np.zeros((1, 3)), np.array([[1.0, 0.0, 0.0]]))
+        self.embree_scene.run(np.zeros((1, 3), np.float32), np.array([[1.0, 0.0, 0.0]], np.float32))
 
         fx = (width_px / 2) / math.tan(hfov_rad / 2)
         fy = (height_px / 2) / math.tan(vfov_rad / 2)
@@ -223,6 +234,14 @@ class RgbdCamera:
         dirs[:, 2] = p[:, 2]
         return dirs
 
+    def embree_origins(self, origin_xyz_m: np.ndarray) -> np.ndarray:
+        """(H*W, 3) float32 copies of one world-frame origin in Embree's shifted coordinates."""
+        origins = np.empty((self.pixel_count, 3), dtype=np.float32)
+        origins[:] = (np.asarray(origin_xyz_m, dtype=np.float64) - self.embree_shift_m).astype(
+            np.float32
+        )
+        return origins
+
     def origin(self, pose: Pose2D) -> np.ndarray:
         """(3,) float64 optical centre for the robot at ``pose``, world frame, metres."""
         return np.array([pose.x_m, pose.y_m, self.mount_height_m])
@@ -236,9 +255,7 @@ class RgbdCamera:
         origin = self.origin(pose)
         dirs = self.ray_directions(pose, pan_rad)
         # Face index per pixel; -1 (no hit) selects the extra last entry of the per-face tables.
-        face = self._intersector.intersects_first(np.broadcast_to(origin, dirs.shape), dirs).astype(
-            np.intp
-        )
+        face = self.embree_scene.run(self.embree_origins(origin), dirs).astype(np.intp)
 
         # Exact distance along each ray to the plane of the face Embree reported:
         # t = (c_f - n_f . o) / (n_f . d). With d = Rz(yaw) d_Y, n_f . d = (Rz^T n_f) . d_Y, so only

@@ -190,7 +190,9 @@ def test_from_params_and_bad_arguments():
         RgbdCamera(mesh, hfov_rad=4.0)
     with pytest.raises(ValueError, match="pan_positions"):
         cam.observe(Pose2D(0, 0), 0)
+    # The camera builds its own Embree scene: trimesh's ray backend on the mesh does not matter.
     slow = _room()
     slow.ray = trimesh.ray.ray_triangle.RayMeshIntersector(slow)
-    with pytest.raises(ValueError, match="Embree"):
-        RgbdCamera(slow)
+    a = RgbdCamera(slow, width_px=32, height_px=24).capture(Pose2D(0, 0), 0.0)
+    b = RgbdCamera(_room(), width_px=32, height_px=24).capture(Pose2D(0, 0), 0.0)
+    np.testing.assert_allclose(a.points_xyz_m, b.points_xyz_m)
