@@ -193,6 +193,7 @@ def solve_ghec(
     pool = _unique_rows(cand)
     previous: np.ndarray | None = None
     counts: list[int] = []
+    solutions: list[tuple[np.ndarray, int, int]] = []  # (viewpoints, cells covered, cells required)
     not_optimal = 0
     hausdorff_m = np.inf
     converged = False
@@ -225,6 +226,7 @@ def solve_ghec(
             not_optimal += not result.proven_optimal
         chosen_xy = pool_all[chosen]
         counts.append(len(chosen))
+        solutions.append((chosen_xy, _covered_count(sets_of(chosen_xy), seen_ever.size), required))
         if previous is not None:
             hausdorff_m = _hausdorff(chosen_xy, previous)
             if hausdorff_m < hausdorff_tolerance_m:
@@ -233,6 +235,16 @@ def solve_ghec(
         previous = chosen_xy
         pool = chosen_xy
 
+    smallest_note = ""
+    if not converged and solutions:
+        # At the cap the last solution is one of a sequence that keeps moving; any earlier one that
+        # covers what the last one had to is as good an answer, so the smallest of those is returned.
+        last_required = solutions[-1][2]
+        fit = [i for i, (xy, got, _) in enumerate(solutions) if got >= last_required]
+        best = min(fit, key=lambda i: (len(solutions[i][0]), -i))
+        if len(solutions[best][0]) < len(chosen_xy):
+            chosen_xy = solutions[best][0]
+            smallest_note = f"; returned the smallest solution seen ({len(chosen_xy)} viewpoints, iteration {best + 1})"
     final_map = _count_map(sets_of(pool_all), spec)
     seen = np.zeros(spec.rows * spec.cols, dtype=bool)
     for cells in sets_of(chosen_xy):
@@ -246,6 +258,7 @@ def solve_ghec(
         reason = f"iteration cap {n_it} reached; Hausdorff {hausdorff_m:.2f} m"
     else:
         reason = f"iteration cap {n_it} reached; Hausdorff n/a (one solve)"
+    reason += smallest_note
     if not_optimal:
         reason += f"; ILP stopped by its {ilp_time_limit_s:g} s limit in {not_optimal} of {n_it} solves (not proven optimal)"
     return GhecResult(
@@ -258,6 +271,14 @@ def solve_ghec(
         viewpoint_counts=tuple(counts),
         stop_reason=reason,
     )
+
+
+def _covered_count(sets: list[np.ndarray], n_cells: int) -> int:
+    """Number of distinct cells in the union of ``sets`` (flat indices below ``n_cells``)."""
+    seen = np.zeros(n_cells, dtype=bool)
+    for cells in sets:
+        seen[cells] = True
+    return int(np.count_nonzero(seen))
 
 
 def sampling_weights(

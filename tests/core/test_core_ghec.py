@@ -259,3 +259,22 @@ def test_threshold_of_all_counts_uncoverable_cells():
             spec=SPEC,
             threshold_of="some",
         )
+
+
+def test_at_the_cap_the_smallest_adequate_solution_is_returned():
+    capped = []
+    for seed in range(12):
+        result = run(seed=seed, max_iterations=3, hausdorff_tolerance_m=1e-9)
+        if "iteration cap" in result.stop_reason:
+            capped.append(result)
+    assert capped, "no seed reached the cap: the case does not test the rule"
+    for result in capped:
+        # Never worse than the last solve, and still meeting the threshold of the coverable cells.
+        assert (
+            min(result.viewpoint_counts)
+            <= len(result.viewpoints_xy_m)
+            <= result.viewpoint_counts[-1]
+        )
+        assert result.covered_fraction >= 0.95 * result.coverable_fraction - 1e-9
+        if len(result.viewpoints_xy_m) < result.viewpoint_counts[-1]:
+            assert "smallest solution seen" in result.stop_reason
