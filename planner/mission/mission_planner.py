@@ -125,6 +125,7 @@ class MissionPlanner:
         self._region_mask: np.ndarray | None = None
         self._model_key: tuple[int, int] | None = None
         self._model: CoverageModel | None = None
+        self._credited_version = -1
 
     # --- parameters and notes --------------------------------------------------------------------
     def set_params(self, params: Params) -> None:
@@ -274,6 +275,15 @@ class MissionPlanner:
         p = self.params
         t0 = time.perf_counter()
         rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
+        from_robot = True
+        observations = [t for t in self.route if t.kind == "observation"]
+        if p.route_exploration_last and observations:
+            # The route ends at V_e: exploration resumes where the observations end, so V_e is the
+            # frontier closest to the last observation viewpoint, not to where the robot happens to
+            # be on its way there. Chosen from the robot, V_e would jump between frontiers as the
+            # robot moves, and every jump beyond th_t re-orders the route to end somewhere else.
+            rc = self.spec.world_to_cell(np.array(observations[-1].xy_m))
+            from_robot = False
         memory = self.memory
         for _ in range(MAX_ITERATIONS_PER_STEP):
             choice = choose_exploration_target(
@@ -287,7 +297,11 @@ class MissionPlanner:
                 robot_radius_m=p.robot_radius_m,
                 all_lengths=False,
             )
-            if choice.cluster is None or choice.path_length_m > REACHED_TOLERANCE_M:
+            if (
+                not from_robot
+                or choice.cluster is None
+                or choice.path_length_m > REACHED_TOLERANCE_M
+            ):
                 break
             # The robot stands on this frontier's target and the frontier is still there: the unknown
             # cells behind it cannot be seen from here. Set it aside until the map around it changes,
@@ -355,6 +369,7 @@ class MissionPlanner:
             self._pending_params = None
             self.note("params", "new parameters in effect", body.t_s)
         t0 = time.perf_counter()
+        self._credit_visited(grid)
         robot_rc = self._robot_cell(body, traversable)
         reachable = (
             reachable_mask(traversable, robot_rc)
@@ -458,7 +473,13 @@ class MissionPlanner:
         ve = [t for t in self.route if t.kind == "exploration"]
         self.route_target_ve = np.asarray(ve[0].xy_m) if ve else None
         self.compute_s["route"] += time.perf_counter() - t0
-        self.note("route", f"route of {len(self.route)} targets", body.t_s)
+        shown = " ".join(f"{t.kind[0]}({t.xy_m[0]:.1f}, {t.xy_m[1]:.1f})" for t in self.route[:12])
+        more = f" and {len(self.route) - 12} more" if len(self.route) > 12 else ""
+        self.note(
+            "route",
+            f"route of {len(self.route)} targets (o: observation, e: exploration): {shown}{more}",
+            body.t_s,
+        )
         return True
 
     def _unobserved_coverage_model(self, grid: OccupancyGrid) -> CoverageModel:
@@ -480,7 +501,27 @@ class MissionPlanner:
         self.compute_s["viewpoints"] += time.perf_counter() - t0
         return gain >= self.params.observation_min_new_cells
 
+    def _credit_visited(self, grid: OccupancyGrid) -> None:
+        """Mark what the visited viewpoints see on the current map, not only on the map they were
+        taken on (III-B: generation "only considers the unobserved informative regions").
+
+        An observation taken while a room was half mapped imaged more than the cells then known:
+        walls and desks mapped later that were in its view are in the cloud already. The coverage
+        model of the current map, evaluated at the poses the robot observed from, says which; without
+        this, later generations plan viewpoints again for surfaces the camera has recorded. Marks are
+        only added (a cell once observed stays observed).
+        """
+        if not self.visited or self._credited_version == self._map_version:
+            return
+        model = self._unobserved_coverage_model(grid)
+        for xy in self.visited:
+            self.observed.flat[model.covered(np.asarray(xy, dtype=np.float64))] = True
+        self._credited_version = self._map_version
+
     def _finish_or_top_up(self, grid: OccupancyGrid, traversable: np.ndarray, body) -> str:
+        t0 = time.perf_counter()
+        self._credit_visited(grid)
+        self.compute_s["viewpoints"] += time.perf_counter() - t0
         coverage = self.informative_coverage(grid)
         th = self.params.coverage_threshold
         if coverage >= th:

@@ -539,3 +539,33 @@ def test_env_b_trajectory_keeps_clear_of_the_ground_truth(env_b_mission):
         max_step_m=truth.spec.resolution_m / 2,
     )
     assert violations == 0
+
+
+@pytest.mark.slow
+def test_env_b_what_every_visited_viewpoint_sees_on_the_final_map_is_observed(env_b_mission):
+    """Observations are credited on the map as it is now, not only on the map they were taken on.
+
+    An integrated mission observes rooms before they are fully mapped; the surfaces mapped later that
+    were in a visited viewpoint's view count as observed (the camera recorded them), so no later
+    generation plans a viewpoint for them again.
+    """
+    from planner.core.coverage import CoverageModel, SensorModel
+    from planner.core.informative import informative_region
+
+    snap = env_b_mission.snapshot
+    params = env_b_mission.params
+    visited = snap.layers.visited_viewpoints_xy_m
+    assert len(visited) == snap.metrics.observation_viewpoints_visited > 0
+    model = CoverageModel(
+        snap.grid,
+        informative_region(snap.grid, params.informative_distance_m),
+        SensorModel.from_params(params),
+    )
+    observed = snap.layers.observed.ravel()
+    for xy in visited:
+        seen = model.covered(np.asarray(xy))
+        assert seen.size > 0
+        missing = np.count_nonzero(~observed[seen])
+        assert missing == 0, (
+            f"viewpoint {tuple(xy)}: {missing} of {seen.size} cells it sees not observed"
+        )
