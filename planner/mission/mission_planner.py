@@ -473,6 +473,10 @@ class MissionPlanner:
         ve = [t for t in self.route if t.kind == "exploration"]
         self.route_target_ve = np.asarray(ve[0].xy_m) if ve else None
         self.compute_s["route"] += time.perf_counter() - t0
+        self._note_route(body)
+        return True
+
+    def _note_route(self, body) -> None:
         shown = " ".join(f"{t.kind[0]}({t.xy_m[0]:.1f}, {t.xy_m[1]:.1f})" for t in self.route[:12])
         more = f" and {len(self.route) - 12} more" if len(self.route) > 12 else ""
         self.note(
@@ -480,7 +484,6 @@ class MissionPlanner:
             f"route of {len(self.route)} targets (o: observation, e: exploration): {shown}{more}",
             body.t_s,
         )
-        return True
 
     def _unobserved_coverage_model(self, grid: OccupancyGrid) -> CoverageModel:
         """The coverage model of the unobserved informative cells of ``grid``, cached while neither
@@ -494,12 +497,31 @@ class MissionPlanner:
         return self._model
 
     def _worth_visiting(self, target: Target, grid: OccupancyGrid) -> bool:
-        if self.params.observation_min_new_cells == 0:
-            return True
+        """Whether the route's next observation viewpoint still adds enough.
+
+        It does not when it would now see fewer than ``observation_min_new_cells`` unobserved cells,
+        or when the other planned viewpoints of the route already reach th_c without it: the plan was
+        a set cover of the map it was made on, and observations since (credited on the map as it
+        grew) can make one of its members redundant.
+        """
         t0 = time.perf_counter()
-        gain = len(self._unobserved_coverage_model(grid).covered(np.array(target.xy_m)))
-        self.compute_s["viewpoints"] += time.perf_counter() - t0
-        return gain >= self.params.observation_min_new_cells
+        try:
+            model = self._unobserved_coverage_model(grid)
+            gain = model.covered(np.array(target.xy_m))
+            if len(gain) < self.params.observation_min_new_cells:
+                return False
+            mask = self.informative_mask(grid)
+            n_all = int(np.count_nonzero(mask))
+            needed = self.params.coverage_threshold * n_all - int(
+                np.count_nonzero(mask & self.observed)
+            )
+            others = [t.xy_m for t in self.route[1:] if t.kind == "observation"]
+            if not others:
+                return True
+            seen = np.unique(np.concatenate(model.covered_many(np.array(others))))
+            return len(seen) < needed
+        finally:
+            self.compute_s["viewpoints"] += time.perf_counter() - t0
 
     def _credit_visited(self, grid: OccupancyGrid) -> None:
         """Mark what the visited viewpoints see on the current map, not only on the map they were

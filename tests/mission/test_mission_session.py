@@ -569,3 +569,35 @@ def test_env_b_what_every_visited_viewpoint_sees_on_the_final_map_is_observed(en
         assert missing == 0, (
             f"viewpoint {tuple(xy)}: {missing} of {seen.size} cells it sees not observed"
         )
+
+
+def test_a_planned_viewpoint_the_rest_of_the_route_makes_redundant_is_not_visited(tiny):
+    """_worth_visiting: the route's V_o is a set cover of the map it was planned on; a member whose
+    cells the other planned viewpoints already see to th_c adds nothing the plan needs."""
+    from planner.mission.mission_planner import Target
+
+    planner = tiny.session._planner
+    grid, _, _ = planner._maps()
+    saved_route, saved_observed = planner.route, planner.observed.copy()
+    try:
+        planner.observed[:] = False
+        visited = [
+            tuple(map(float, xy)) for xy in tiny.snapshots[-1].layers.visited_viewpoints_xy_m
+        ]
+        assert len(visited) >= 2
+        a, b = (Target("observation", xy) for xy in visited[:2])
+        planner.route = [a]
+        assert planner._worth_visiting(a, grid), "alone, a viewpoint that sees cells is worth it"
+        # Pretend everything but what ``a`` sees is observed, minus a little: then ``a`` is needed...
+        model = planner._unobserved_coverage_model(grid)
+        sees_a = model.covered(np.array(a.xy_m))
+        planner.observed[:] = planner.informative_mask(grid)
+        planner.observed.flat[sees_a] = False
+        planner.route = [a, Target("observation", (-100.0, -100.0))]
+        assert planner._worth_visiting(a, grid)
+        # ...unless another planned viewpoint (here one at the same spot) sees the same cells.
+        planner.route = [a, b, Target("observation", a.xy_m)]
+        assert not planner._worth_visiting(a, grid)
+    finally:
+        planner.route, planner.observed = saved_route, saved_observed
+        planner._model_key = None  # the cached coverage model was built for the edited marks
