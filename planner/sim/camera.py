@@ -27,11 +27,21 @@ Frames and conventions:
 - An observation (:meth:`RgbdCamera.observe`) takes ``pan_positions`` images at pans
   ``2 pi k / pan_positions`` for k = 0, 1, ..., starting at the robot's heading and turning
   counter-clockwise.
+
+Threads: Embree's query releases the GIL, and so do numpy's loops over large arrays, so an image is
+cast as ``threads`` contiguous bands of pixel rows on a small thread pool the camera owns (an
+observation queues the bands of all its pans at once). Every pixel is computed by the same
+expressions whichever band it is in, and the bands are concatenated in pixel order, so the result is
+bit-identical to a single-threaded capture (``threads=1``, which uses no pool).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,6 +94,9 @@ class RgbdCamera:
         min_range_m, max_range_m: valid depth range along the optical axis, 0 <= min < max.
         mount_height_m: height of the optical centre above the floor (z = 0).
         tilt_rad: pitch, in [-pi/2, pi/2]; negative looks down.
+        threads: worker threads that cast one image's pixel bands (see the module docstring);
+            None: the CPUs this process may run on, at most ``MAX_THREADS``. 1 casts on the caller's
+            thread. Only speed depends on it.
     Raises:
         ValueError: for a bad argument, or when embreex (Embree) is not installed.
     """
@@ -99,7 +112,12 @@ class RgbdCamera:
         max_range_m: float = 8.0,
         mount_height_m: float = 1.1,
         tilt_rad: float = 0.0,
+        threads: int | None = None,
     ) -> None:
+        if threads is None:
+            threads = default_threads()
+        if int(threads) != threads or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads}")
         if (
             int(width_px) != width_px
             or width_px < 1
@@ -134,6 +152,15 @@ class RgbdCamera:
         self.max_range_m = float(max_range_m)
         self.mount_height_m = float(mount_height_m)
         self.tilt_rad = float(tilt_rad)
+        self.threads = int(threads)
+        # Pixel bands [start, stop) of one image, one per thread, whole image rows each.
+        row_cuts = np.linspace(0, self.height_px, min(self.threads, self.height_px) + 1)
+        cuts = np.round(row_cuts).astype(int) * self.width_px
+        self._bands = [(int(a), int(b)) for a, b in itertools.pairwise(cuts) if b > a]
+        # The pool starts on the first threaded capture (a camera that never captures owns no
+        # threads); the lock makes that start safe when two threads capture at once.
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_lock = threading.Lock()
         # Embree directly (trimesh's wrapper re-normalises and copies every ray, ~40% of a cast):
         # float32 vertices shifted to the mesh's lower corner, as trimesh does, for precision.
         vertices = np.asarray(mesh.vertices, dtype=np.float64)
@@ -222,21 +249,29 @@ class RgbdCamera:
     def ray_directions(self, pose: Pose2D, pan_rad: float) -> np.ndarray:
         """(H*W, 3) float32 unit ray direction of every pixel (row-major), world frame."""
         yaw = pose.theta_rad + pan_rad
-        c, s = np.float32(math.cos(yaw)), np.float32(math.sin(yaw))
-        # Element-wise on purpose: a (P, 3) @ (3, 3) matmul goes to a multi-threaded BLAS, which on a
-        # busy machine was measured 50x slower than these few passes.
-        p = self._dirs_yaw_frame
-        dirs = np.empty_like(p)
-        np.multiply(p[:, 0], c, out=dirs[:, 0])
-        dirs[:, 0] -= s * p[:, 1]
-        np.multiply(p[:, 0], s, out=dirs[:, 1])
-        dirs[:, 1] += c * p[:, 1]
-        dirs[:, 2] = p[:, 2]
-        return dirs
+        return self._yawed_directions(math.cos(yaw), math.sin(yaw), 0, self.pixel_count)
 
     def embree_origins(self, origin_xyz_m: np.ndarray) -> np.ndarray:
         """(H*W, 3) float32 copies of one world-frame origin in Embree's shifted coordinates."""
-        origins = np.empty((self.pixel_count, 3), dtype=np.float32)
+        return self._embree_origins(origin_xyz_m, self.pixel_count)
+
+    def _yawed_directions(self, c: float, s: float, start: int, stop: int) -> np.ndarray:
+        """(stop - start, 3) float32 world-frame directions of pixels ``start..stop-1`` at the yaw
+        with cosine ``c`` and sine ``s``."""
+        c32, s32 = np.float32(c), np.float32(s)
+        # Element-wise on purpose: a (P, 3) @ (3, 3) matmul goes to a multi-threaded BLAS, which on a
+        # busy machine was measured 50x slower than these few passes.
+        p = self._dirs_yaw_frame[start:stop]
+        dirs = np.empty_like(p)
+        np.multiply(p[:, 0], c32, out=dirs[:, 0])
+        dirs[:, 0] -= s32 * p[:, 1]
+        np.multiply(p[:, 0], s32, out=dirs[:, 1])
+        dirs[:, 1] += c32 * p[:, 1]
+        dirs[:, 2] = p[:, 2]
+        return dirs
+
+    def _embree_origins(self, origin_xyz_m: np.ndarray, count: int) -> np.ndarray:
+        origins = np.empty((count, 3), dtype=np.float32)
         origins[:] = (np.asarray(origin_xyz_m, dtype=np.float64) - self.embree_shift_m).astype(
             np.float32
         )
@@ -252,42 +287,7 @@ class RgbdCamera:
         Returns:
             The pixels whose first hit lies within the depth range, in row-major pixel order.
         """
-        origin = self.origin(pose)
-        dirs = self.ray_directions(pose, pan_rad)
-        # Face index per pixel; -1 (no hit) selects the extra last entry of the per-face tables.
-        face = self.embree_scene.run(self.embree_origins(origin), dirs).astype(np.intp)
-
-        # Exact distance along each ray to the plane of the face Embree reported:
-        # t = (c_f - n_f . o) / (n_f . d). With d = Rz(yaw) d_Y, n_f . d = (Rz^T n_f) . d_Y, so only
-        # the F face normals are rotated and the per-pixel directions come from the fixed table.
-        # Everything runs over all pixels with gathers from the small per-face tables only; a pixel
-        # without a hit gets a NaN distance, which the range test drops.
-        yaw = pose.theta_rad + pan_rad
-        c, s = math.cos(yaw), math.sin(yaw)
-        nx, ny, nz = self._face_normal_axes
-        plane_gap = self._face_offsets - (nx * origin[0] + ny * origin[1] + nz * origin[2])
-        dy0, dy1, dy2 = self._dirs_yaw_frame_axes
-        denom = (c * nx + s * ny).take(face)
-        denom *= dy0
-        denom += (c * ny - s * nx).take(face) * dy1
-        denom += nz.take(face) * dy2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dist = plane_gap.take(face) / denom
-        # Depth along the optical axis is dist * (optical-axis component of the ray): compare dist
-        # with the per-pixel distance bounds instead of forming the depth.
-        with np.errstate(invalid="ignore"):
-            ok = (dist >= self._min_dist_m) & (dist <= self._max_dist_m)
-        pix = np.flatnonzero(ok)
-        face, dist = face[ok], dist[ok]
-
-        points = dirs.take(pix, axis=0)
-        points *= dist.astype(np.float32)[:, None]
-        points += origin.astype(np.float32)
-        colors = self._face_rgb.take(face, axis=0)
-        face = face.astype(np.int64, copy=False)
-        for array in (points, colors, face, pix, origin):
-            array.flags.writeable = False
-        return DepthCapture(points, colors, face, pix, origin, pose, float(pan_rad), self.width_px)
+        return self._cast_images(pose, [float(pan_rad)])[0]
 
     def observe(self, pose: Pose2D, pan_positions: int) -> list[DepthCapture]:
         """One observation: ``pan_positions`` images at pans ``2 pi k / pan_positions``, k = 0, 1, ...
@@ -296,6 +296,111 @@ class RgbdCamera:
         """
         if int(pan_positions) != pan_positions or pan_positions < 1:
             raise ValueError(f"pan_positions must be a positive integer, got {pan_positions}")
-        return [
-            self.capture(pose, 2.0 * math.pi * k / pan_positions) for k in range(int(pan_positions))
-        ]
+        return self._cast_images(
+            pose, [2.0 * math.pi * k / pan_positions for k in range(int(pan_positions))]
+        )
+
+    def close(self) -> None:
+        """Stop the worker threads (a later capture starts them again)."""
+        with self._pool_lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True)
+
+    def _cast_images(self, pose: Pose2D, pans_rad: list[float]) -> list[DepthCapture]:
+        """The images at ``pans_rad``, every band of every image queued on the pool at once."""
+        origin = self.origin(pose)
+        tables = [self._face_tables(origin, pose.theta_rad + pan) for pan in pans_rad]
+        jobs = [(table, band) for table in tables for band in self._bands]
+        if self.threads == 1 or len(jobs) == 1:
+            parts = [self._cast_band(origin, table, band) for table, band in jobs]
+        else:
+            pool = self._thread_pool()
+            futures = [pool.submit(self._cast_band, origin, table, band) for table, band in jobs]
+            parts = [f.result() for f in futures]
+        n_bands = len(self._bands)
+        captures = []
+        for i, pan in enumerate(pans_rad):
+            mine = parts[i * n_bands : (i + 1) * n_bands]
+            if n_bands == 1:
+                points, colors, face, pix = mine[0]
+            else:
+                points, colors, face, pix = (
+                    np.concatenate(column) for column in zip(*mine, strict=True)
+                )
+            own_origin = origin.copy()
+            for array in (points, colors, face, pix, own_origin):
+                array.flags.writeable = False
+            captures.append(
+                DepthCapture(points, colors, face, pix, own_origin, pose, pan, self.width_px)
+            )
+        return captures
+
+    def _thread_pool(self) -> ThreadPoolExecutor:
+        with self._pool_lock:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="rgbd-camera")
+            return self._pool
+
+    def _face_tables(self, origin: np.ndarray, yaw: float) -> tuple:
+        """Per-face quantities of one image (yaw ``yaw``, optical centre ``origin``), shared by its
+        bands: ``(c, s, plane_gap, along_x, along_y)`` (see :meth:`_cast_band`)."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        nx, ny, nz = self._face_normal_axes
+        plane_gap = self._face_offsets - (nx * origin[0] + ny * origin[1] + nz * origin[2])
+        return c, s, plane_gap, c * nx + s * ny, c * ny - s * nx
+
+    def _cast_band(
+        self, origin: np.ndarray, tables: tuple, band: tuple[int, int]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Cast the pixels ``band = (start, stop)`` (row-major) of one image.
+
+        Returns:
+            ``(points, colors, face, pix)`` of the band's pixels within the depth range: (n, 3)
+            float32 world points, (n, 3) uint8 colours, (n,) int64 faces, (n,) int64 pixel indices.
+        """
+        c, s, plane_gap, along_x, along_y = tables
+        start, stop = band
+        dirs = self._yawed_directions(c, s, start, stop)
+        origins = self._embree_origins(origin, stop - start)
+        # Face index per pixel; -1 (no hit) selects the extra last entry of the per-face tables.
+        face = self.embree_scene.run(origins, dirs).astype(np.intp)
+
+        # Exact distance along each ray to the plane of the face Embree reported:
+        # t = (c_f - n_f . o) / (n_f . d). With d = Rz(yaw) d_Y, n_f . d = (Rz^T n_f) . d_Y, so only
+        # the F face normals are rotated and the per-pixel directions come from the fixed table.
+        # Everything runs over all pixels with gathers from the small per-face tables only; a pixel
+        # without a hit gets a NaN distance, which the range test drops.
+        dy0, dy1, dy2 = self._dirs_yaw_frame_axes[:, start:stop]
+        denom = along_x.take(face)
+        denom *= dy0
+        denom += along_y.take(face) * dy1
+        denom += self._face_normal_axes[2].take(face) * dy2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dist = plane_gap.take(face) / denom
+        # Depth along the optical axis is dist * (optical-axis component of the ray): compare dist
+        # with the per-pixel distance bounds instead of forming the depth.
+        with np.errstate(invalid="ignore"):
+            ok = (dist >= self._min_dist_m[start:stop]) & (dist <= self._max_dist_m[start:stop])
+        pix = np.flatnonzero(ok)
+        face, dist = face[ok], dist[ok]
+
+        points = dirs.take(pix, axis=0)
+        points *= dist.astype(np.float32)[:, None]
+        points += origin.astype(np.float32)
+        colors = self._face_rgb.take(face, axis=0)
+        pix += start
+        return points, colors, face.astype(np.int64, copy=False), pix.astype(np.int64, copy=False)
+
+
+#: Upper bound of the default thread count: past a few threads the bands get too small to pay.
+MAX_THREADS = 4
+
+
+def default_threads() -> int:
+    """The camera's default thread count: the CPUs this process may use, at most ``MAX_THREADS``."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(MAX_THREADS, cpus))

@@ -196,3 +196,36 @@ def test_from_params_and_bad_arguments():
     a = RgbdCamera(slow, width_px=32, height_px=24).capture(Pose2D(0, 0), 0.0)
     b = RgbdCamera(_room(), width_px=32, height_px=24).capture(Pose2D(0, 0), 0.0)
     np.testing.assert_allclose(a.points_xyz_m, b.points_xyz_m)
+
+
+@pytest.mark.parametrize("threads", [2, 3, 5])
+def test_threaded_capture_is_bit_identical_to_single_threaded(threads):
+    # Bands of pixel rows cast on the camera's pool must change nothing: same points, colours,
+    # faces, pixels, in the same order and dtype (47 rows do not split evenly into 2, 3 or 5 bands).
+    mesh = _room()
+    single = RgbdCamera(mesh, width_px=40, height_px=47, tilt_rad=-0.3, threads=1)
+    pooled = RgbdCamera(mesh, width_px=40, height_px=47, tilt_rad=-0.3, threads=threads)
+    pose = Pose2D(0.4, -0.7, 2.2)
+    observations = (single.observe(pose, 7), pooled.observe(pose, 7))
+    captures = (single.capture(pose, 1.1), pooled.capture(pose, 1.1))
+    try:
+        for a, b in [*zip(*observations, strict=True), captures]:
+            assert len(a) > 0 and a.pan_rad == b.pan_rad
+            for field in ("points_xyz_m", "colors_rgb", "face_index", "pixel_index"):
+                x, y = getattr(a, field), getattr(b, field)
+                assert x.dtype == y.dtype and np.array_equal(x, y), field
+                assert not y.flags.writeable
+            assert np.all(np.diff(b.pixel_index) > 0)
+    finally:
+        pooled.close()
+    # A closed camera starts its pool again on the next capture.
+    assert np.array_equal(pooled.capture(pose, 1.1).points_xyz_m, captures[0].points_xyz_m)
+    pooled.close()
+
+
+def test_threads_must_be_a_positive_integer():
+    with pytest.raises(ValueError, match="threads"):
+        RgbdCamera(_room(), width_px=8, height_px=6, threads=0)
+    with pytest.raises(ValueError, match="threads"):
+        RgbdCamera(_room(), width_px=8, height_px=6, threads=1.5)
+    assert RgbdCamera(_room(), width_px=8, height_px=6).threads >= 1
