@@ -20,14 +20,24 @@ the room boundary (Fig. 4). Here:
   tie-break). Smoothing would blur normals across the corners of thin walls and furniture, which is
   exactly where the incidence test (Sec. II-C-2) needs them sharp.
 
+Where only the cells are needed (the coverage measure of every mission step),
+:func:`informative_mask` gives exactly ``informative_region(...).mask`` without the normals: the band
+test compares ``sqrt(n)`` with the band width for the exact squared cell distance ``n`` to the
+nearest occupied cell, whichever cell that is, so it is one ``cv2.dilate`` of the occupied cells by
+the disc of the largest ``n`` that passes (several times faster than the distance transform with its
+nearest-cell indices). :func:`without_observed` removes observed cells from a region, the same as
+passing ``observed`` to :func:`informative_region`, so one region serves several observed masks.
+
 The region is the target set of the viewpoint coverage model (``planner.core.coverage``) and of the
 GHEC set cover (Sec. II-C-3).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
@@ -78,18 +88,8 @@ def informative_region(
     Raises:
         ValueError: non-positive or non-finite distance, or ``observed`` of the wrong shape or dtype.
     """
-    if not (np.isfinite(informative_distance_m) and informative_distance_m > 0):
-        raise ValueError(
-            f"informative_distance_m must be positive and finite, got {informative_distance_m}"
-        )
+    observed = _check_arguments(grid, informative_distance_m, observed)
     shape = grid.spec.shape
-    if observed is not None:
-        observed = np.asarray(observed)
-        if observed.shape != shape:
-            raise ValueError(f"observed has shape {observed.shape}, expected the grid's {shape}")
-        if observed.dtype != np.bool_:
-            raise ValueError(f"observed must be a bool array, got dtype {observed.dtype}")
-
     res = grid.spec.resolution_m
     boundary = grid.occupied
     normals = np.zeros((*shape, 2), dtype=np.float32)
@@ -112,3 +112,76 @@ def informative_region(
     # Informative cells are free, hence never their own nearest boundary cell: the norm is >= 1 cell.
     normals[rows, cols] = (d_xy / np.linalg.norm(d_xy, axis=1, keepdims=True)).astype(np.float32)
     return InformativeRegion(mask, normals, (distance_cells * res).astype(np.float32))
+
+
+#: Largest band, cells, that :func:`informative_mask` dilates with; a wider disc costs more than the
+#: distance transform (the dilation's cost grows with the disc's area).
+_MAX_DISC_CELLS = 40
+
+
+def informative_mask(
+    grid: OccupancyGrid, informative_distance_m: float, observed: np.ndarray | None = None
+) -> np.ndarray:
+    """Exactly ``informative_region(grid, informative_distance_m, observed).mask``, faster.
+
+    Args and Raises: as :func:`informative_region`.
+    Returns:
+        (rows, cols) bool, True on FREE cells within the band of an OCCUPIED cell, not observed.
+    """
+    observed = _check_arguments(grid, informative_distance_m, observed)
+    # informative_region keeps a cell iff sqrt(n) <= limit (float64; n is exact, so sqrt(n) is the
+    # correctly rounded distance whichever nearest cell the transform picks): find the largest such n.
+    limit = informative_distance_m / grid.spec.resolution_m + _DISTANCE_TOLERANCE_CELLS
+    if limit > _MAX_DISC_CELLS:
+        return informative_region(grid, informative_distance_m, observed).mask
+    reach = math.floor(limit) ** 2
+    while math.sqrt(reach + 1) <= limit:
+        reach += 1
+    while reach >= 0 and math.sqrt(reach) > limit:
+        reach -= 1
+    k = math.isqrt(reach)
+    off = np.arange(-k, k + 1)
+    disc = ((off[:, None] ** 2 + off[None, :] ** 2) <= reach).astype(np.uint8)
+    near = cv2.dilate(
+        grid.occupied.view(np.uint8), disc, borderType=cv2.BORDER_CONSTANT, borderValue=0
+    )
+    mask = grid.free & (near != 0)
+    if observed is not None:
+        mask &= ~observed
+    return mask
+
+
+def without_observed(region: InformativeRegion, observed: np.ndarray) -> InformativeRegion:
+    """``region`` minus the ``observed`` cells: exactly what :func:`informative_region` returns when
+    given ``observed`` on the same grid (mask cleared and normals zeroed there, distances kept).
+
+    Args:
+        region: a region computed without (or with fewer) observed cells.
+        observed: (rows, cols) bool, True on cells already observed.
+    """
+    observed = np.asarray(observed)
+    if observed.shape != region.mask.shape or observed.dtype != np.bool_:
+        raise ValueError(
+            f"observed must be a bool array of shape {region.mask.shape}, got {observed.dtype} {observed.shape}"
+        )
+    mask = region.mask & ~observed
+    normals = np.where(mask[..., None], region.normals_xy, np.float32(0.0))
+    return InformativeRegion(mask, normals, region.boundary_distance_m)
+
+
+def _check_arguments(
+    grid: OccupancyGrid, informative_distance_m: float, observed: np.ndarray | None
+) -> np.ndarray | None:
+    if not (np.isfinite(informative_distance_m) and informative_distance_m > 0):
+        raise ValueError(
+            f"informative_distance_m must be positive and finite, got {informative_distance_m}"
+        )
+    if observed is None:
+        return None
+    shape = grid.spec.shape
+    observed = np.asarray(observed)
+    if observed.shape != shape:
+        raise ValueError(f"observed has shape {observed.shape}, expected the grid's {shape}")
+    if observed.dtype != np.bool_:
+        raise ValueError(f"observed must be a bool array, got dtype {observed.dtype}")
+    return observed

@@ -20,10 +20,23 @@ Half-cell caveat: distances are between cell centres (``scipy.ndimage.distance_t
 ``sampling = resolution_m``). The robot's disc around a traversable cell centre therefore contains no
 obstacle cell's centre, but it may clip an obstacle cell's square by up to ``resolution_m / sqrt(2)``
 (a corner). That is the grid's own quantisation: the true wall lies somewhere inside its cell.
+
+Fast exact mask: the rule compares the float clearance ``sqrt((a s)^2 + (b s)^2)`` (``s`` the
+resolution, ``(a, b)`` the offset in cells to the nearest blocked cell) with the radius, so it depends
+on the squared cell distance ``n = a^2 + b^2`` only, except where two offsets with the same ``n``
+round to opposite sides of the radius. :func:`blocked_reach_cells2` finds the largest ``n`` that is
+still too close (checking every offset of every ``n`` near the radius); the mask is then the free
+cells that no blocked cell reaches within that disc, one ``cv2.dilate`` with a disc kernel (outside
+the grid counts as blocked), which gives exactly the cells of the distance-transform rule, about ten
+times faster. Where the rule does depend on the offset, or the disc is large, the distance transform
+itself decides.
 """
 
 from __future__ import annotations
 
+import math
+
+import cv2
 import numpy as np
 from scipy import ndimage
 
@@ -59,8 +72,70 @@ def traversable_mask(grid: OccupancyGrid, robot_radius_m: float) -> np.ndarray:
     """
     if not (np.isfinite(robot_radius_m) and robot_radius_m >= 0):
         raise ValueError(f"robot_radius_m must be finite and >= 0, got {robot_radius_m}")
-    clearance = obstacle_distance_m(grid)
-    return (grid.cells == Cell.FREE) & (clearance > robot_radius_m)
+    free = grid.cells == Cell.FREE
+    reach = blocked_reach_cells2(grid.spec.resolution_m, robot_radius_m)
+    if reach is None or reach > MAX_DISC_CELLS2:
+        clearance = obstacle_distance_m(grid)
+        return free & (clearance > robot_radius_m)
+    if reach < 0:
+        return free
+    near_blocked = cv2.dilate(
+        (~free).view(np.uint8),
+        disc_kernel(reach),
+        borderType=cv2.BORDER_CONSTANT,
+        borderValue=1,
+    )
+    return free & (near_blocked == 0)
+
+
+#: Largest squared radius, cells^2, of the disc :func:`traversable_mask` dilates with; beyond it the
+#: distance transform is cheaper than the dilation (whose cost grows with the disc's area).
+MAX_DISC_CELLS2 = 15**2
+
+
+def blocked_reach_cells2(resolution_m: float, robot_radius_m: float) -> int | None:
+    """The largest squared cell distance at which a blocked cell still makes a free cell untraversable.
+
+    A free cell whose nearest blocked cell is ``(a, b)`` cells away has ``obstacle_distance_m``
+    ``sqrt((a s)^2 + (b s)^2)`` (scipy's expression, ``s = resolution_m``); it is traversable iff that
+    exceeds ``robot_radius_m``. For squared distances ``n = a^2 + b^2`` away from ``(r / s)^2`` float
+    rounding cannot decide, so only the ``n`` near it are evaluated, for every offset ``(a, b)``.
+
+    Returns:
+        ``N`` such that the cell is traversable iff ``n > N`` (``-1``: every free cell is), or None
+        if for some ``n`` the offsets disagree (then the rule depends on which nearest cell the
+        distance transform reports, and only the distance transform itself can apply it).
+    """
+    s = float(resolution_m)
+    q = (float(robot_radius_m) / s) ** 2
+    lo, hi = max(0, math.floor(q) - 2), math.ceil(q) + 2
+    reach = lo - 1
+    seen_clear = False
+    for n in range(lo, hi + 1):
+        clear = set()
+        for a in range(math.isqrt(n) + 1):
+            b = math.isqrt(n - a * a)
+            if b * b == n - a * a:
+                da, db = float(a) * s, float(b) * s
+                clear.add(math.sqrt(da * da + db * db) > robot_radius_m)
+        if len(clear) > 1:
+            return None
+        if clear == {False}:
+            if seen_clear:
+                return None  # not monotone in n (rounding cannot do that; refuse rather than guess)
+            reach = n
+        seen_clear |= clear == {True}
+    return reach
+
+
+def disc_kernel(radius_cells2: int) -> np.ndarray:
+    """(2k + 1, 2k + 1) uint8 structuring element, 1 on the offsets ``a^2 + b^2 <= radius_cells2``
+    (``k = isqrt(radius_cells2)``); a single 0 for a negative radius."""
+    if radius_cells2 < 0:
+        return np.zeros((1, 1), dtype=np.uint8)
+    k = math.isqrt(radius_cells2)
+    off = np.arange(-k, k + 1)
+    return ((off[:, None] ** 2 + off[None, :] ** 2) <= radius_cells2).astype(np.uint8)
 
 
 def snap_to_traversable(

@@ -33,7 +33,12 @@ from scipy import ndimage
 
 from planner.core.coverage import CoverageModel, SensorModel
 from planner.core.frontiers import ExplorationChoice, FrontierMemory, choose_exploration_target
-from planner.core.informative import informative_region
+from planner.core.informative import (
+    InformativeRegion,
+    informative_mask,
+    informative_region,
+    without_observed,
+)
 from planner.core.paths import GridGraph, coarse_pairwise_path_lengths, smooth_path
 from planner.core.tour import plan_route
 from planner.core.traversability import reachable_mask, snap_to_traversable, traversable_mask
@@ -125,6 +130,8 @@ class MissionPlanner:
         self._region_mask: np.ndarray | None = None
         self._model_key: tuple[int, int] | None = None
         self._model: CoverageModel | None = None
+        self._full_region_version = -1
+        self._full_region: InformativeRegion | None = None
 
     # --- parameters and notes --------------------------------------------------------------------
     def set_params(self, params: Params) -> None:
@@ -466,7 +473,13 @@ class MissionPlanner:
         the map nor the observed cells change (it costs tens of milliseconds to build)."""
         key = (self._map_version, int(np.count_nonzero(self.observed)))
         if self._model_key != key:
-            region = informative_region(grid, self.params.informative_distance_m, self.observed)
+            # The region without observed cells is kept per map version: after an observation only
+            # the observed cells change, and removing them is cheap.
+            if self._full_region_version != self._map_version:
+                self._full_region = informative_region(grid, self.params.informative_distance_m)
+                self._full_region_version = self._map_version
+            assert self._full_region is not None
+            region = without_observed(self._full_region, self.observed)
             self._model = CoverageModel(grid, region, SensorModel.from_params(self.params))
             self._model_key = key
         assert self._model is not None
@@ -556,7 +569,7 @@ class MissionPlanner:
     def informative_mask(self, grid: OccupancyGrid) -> np.ndarray:
         """(rows, cols) bool informative region of the current map (observed cells included)."""
         if self._region_version != self._map_version:
-            self._region_mask = informative_region(grid, self.params.informative_distance_m).mask
+            self._region_mask = informative_mask(grid, self.params.informative_distance_m)
             self._region_version = self._map_version
         assert self._region_mask is not None
         return self._region_mask

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.core.informative import informative_region
+from planner.core.informative import informative_mask, informative_region, without_observed
 from planner.grid import Cell, GridSpec, OccupancyGrid
 
 
@@ -169,3 +169,45 @@ def test_region_invariants_on_random_maps(seed, rows, cols, p_occupied, p_unknow
         np.testing.assert_allclose(
             region.boundary_distance_m[r, c], d * grid.spec.resolution_m, rtol=1e-6
         )
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    rows=st.integers(1, 40),
+    cols=st.integers(1, 40),
+    p_occupied=st.floats(0.0, 0.2),
+    p_unknown=st.floats(0.0, 0.3),
+    resolution_m=st.sampled_from([0.02, 0.05, 0.1, 0.07]),
+    distance_m=st.sampled_from([0.05, 0.1, 0.25, 0.3, 0.5, 0.7, 1.0, 1.5, 2.5]),
+)
+def test_fast_mask_and_observed_removal_match_the_region_exactly(
+    seed, rows, cols, p_occupied, p_unknown, resolution_m, distance_m
+):
+    grid = random_grid(seed, rows, cols, p_occupied, p_unknown)
+    grid = OccupancyGrid(GridSpec(resolution_m, 0.0, 0.0, rows, cols), grid.cells)
+    observed = np.random.default_rng(seed).random((rows, cols)) < 0.3
+    full = informative_region(grid, distance_m)
+    reference = informative_region(grid, distance_m, observed)
+    assert np.array_equal(informative_mask(grid, distance_m), full.mask)
+    assert np.array_equal(informative_mask(grid, distance_m, observed), reference.mask)
+    derived = without_observed(full, observed)
+    for field in ("mask", "normals_xy", "boundary_distance_m"):
+        a, b = getattr(derived, field), getattr(reference, field)
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), field
+
+
+def test_fast_mask_band_edge_on_a_cell_centre():
+    # One occupied cell in the middle of 0.1 m cells, band 0.5 m: offsets (5, 0) and (3, 4) lie
+    # exactly on the band's edge and are in; (4, 4) (0.566 m) and (5, 1) are out.
+    cells = np.full((21, 21), Cell.FREE, dtype=np.uint8)
+    cells[10, 10] = Cell.OCCUPIED
+    grid = OccupancyGrid(GridSpec(0.1, 0.0, 0.0, 21, 21), cells)
+    mask = informative_mask(grid, 0.5)
+    assert mask[10, 15] and mask[13, 14] and mask[14, 13] and mask[5, 10]
+    assert not mask[14, 14] and not mask[11, 15] and not mask[10, 10]
+    assert np.array_equal(mask, informative_region(grid, 0.5).mask)
+    with pytest.raises(ValueError, match="informative_distance_m"):
+        informative_mask(grid, 0.0)
+    with pytest.raises(ValueError, match="observed"):
+        without_observed(informative_region(grid, 0.5), np.zeros((2, 2), dtype=bool))

@@ -24,7 +24,12 @@ from planner.core.paths import (
     segment_cells,
     smooth_path,
 )
-from planner.core.traversability import obstacle_distance_m, snap_to_traversable, traversable_mask
+from planner.core.traversability import (
+    blocked_reach_cells2,
+    obstacle_distance_m,
+    snap_to_traversable,
+    traversable_mask,
+)
 from planner.grid import Cell, GridSpec, OccupancyGrid
 
 RES = 0.05
@@ -84,6 +89,38 @@ def test_unknown_cells_and_the_grid_edge_inflate_like_walls():
     # The row next to the grid's edge is one cell from "outside", which counts as unknown.
     assert not trav[0, 2] and not trav[8, 2] and not trav[2, 0] and not trav[2, 8]
     assert trav[1, 2]
+
+
+def test_blocked_reach_known_answers():
+    # 0.25 m at 0.05 m: offsets (5, 0) and (3, 4) are both exactly 0.25 m, not clear; (5, 1) is.
+    assert blocked_reach_cells2(0.05, 0.25) == 25
+    assert blocked_reach_cells2(0.05, 0.0) == 0  # only the blocked cell itself
+    assert blocked_reach_cells2(0.1, 0.15) == 2  # sqrt(2) cells is 0.141 m
+    # 0.75 m at 0.05 m: (15, 0) gives 0.75 but (9, 12) rounds to 0.7500000000000001 > 0.75, so the
+    # rule depends on which nearest cell the distance transform reports.
+    assert blocked_reach_cells2(0.05, 0.75) is None
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    rows=st.integers(1, 45),
+    cols=st.integers(1, 45),
+    p_blocked=st.floats(0.0, 0.15),
+    resolution_m=st.sampled_from([0.02, 0.05, 0.1, 0.03]),
+    radius_m=st.sampled_from([0.0, 0.01, 0.1, 0.15, 0.25, 0.3, 0.35, 0.5, 0.75, 0.9]),
+)
+def test_fast_traversable_mask_is_the_distance_transform_rule_exactly(
+    seed, rows, cols, p_blocked, resolution_m, radius_m
+):
+    rng = np.random.default_rng(seed)
+    u = rng.random((rows, cols))
+    cells = np.full((rows, cols), Cell.FREE, dtype=np.uint8)
+    cells[u < p_blocked / 2] = Cell.OCCUPIED
+    cells[(u >= p_blocked / 2) & (u < p_blocked)] = Cell.UNKNOWN
+    grid = _grid(cells, resolution_m)
+    rule = grid.free & (obstacle_distance_m(grid) > radius_m)
+    assert np.array_equal(traversable_mask(grid, radius_m), rule)
 
 
 @settings(max_examples=60, deadline=None)
