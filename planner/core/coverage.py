@@ -181,10 +181,14 @@ class CoverageModel:
         sensor: SensorModel,
         *,
         angle_bins: int = ANGLE_BINS,
+        tables_from: CoverageModel | None = None,
     ) -> None:
         """Tables for ``grid`` (the robot's map), ``region`` (on the same grid) and ``sensor``.
 
         ``angle_bins`` (a power of two >= 4) only tunes speed: the results are exact for any value.
+        ``tables_from``: a model of an earlier map; its per-offset tables (which depend only on the
+        sensor, the resolution and ``angle_bins``, and are most of the build's cost) are shared
+        when those match, and built afresh otherwise. Only speed depends on it.
         """
         if angle_bins < 4 or angle_bins & (angle_bins - 1) or angle_bins > 2**15:
             raise ValueError(f"angle_bins must be a power of two in [4, 32768], got {angle_bins}")
@@ -224,6 +228,20 @@ class CoverageModel:
         self._nx = np.ascontiguousarray(normals[..., 0])
         self._ny = np.ascontiguousarray(normals[..., 1])
 
+        # Window flat index -> grid flat index, relative to the grid cell of the window's corner.
+        off = np.arange(-half, half + 1, dtype=np.int64)
+        self._to_grid = ((off[:, None] + half) * cols + (off[None, :] + half)).ravel()
+        tables_key = (sensor, res, int(angle_bins))
+        if tables_from is not None and tables_from._tables_key == tables_key:
+            for name in _OFFSET_TABLES:
+                setattr(self, name, getattr(tables_from, name))
+        else:
+            self._build_offset_tables(sensor, res, int(angle_bins))
+        self._tables_key = tables_key
+
+    def _build_offset_tables(self, sensor: SensorModel, res: float, angle_bins: int) -> None:
+        """The per-offset tables over the window (``_OFFSET_TABLES``); read-only once built."""
+        half = self._half
         # ---- per-offset tables over the window (side x side, offset (dx, dy) at [dy + h, dx + h]) ----
         off = np.arange(-half, half + 1, dtype=np.int64)
         dy, dx = np.meshgrid(off, off, indexing="ij")  # dy = drow, dx = dcol
@@ -247,9 +265,6 @@ class CoverageModel:
         self._dist = dist.ravel()
         self._dx = dx.ravel()
         self._dy = dy.ravel()
-        # Window flat index -> grid flat index, relative to the grid cell of the window's corner.
-        self._to_grid = (dy + half) * cols + (dx + half)
-        self._to_grid = self._to_grid.ravel()
 
         nbins = int(angle_bins)
         self._nbins = nbins
@@ -285,6 +300,10 @@ class CoverageModel:
             (np.maximum(np.abs(dx), np.abs(dy)) >= 1)
             & (self._bmin.reshape(dx.shape) <= sensor.max_range_m / res)
         )  # fmt: skip
+        for name in _OFFSET_TABLES:
+            table = getattr(self, name)
+            if isinstance(table, np.ndarray):
+                table.flags.writeable = False
 
     # ------------------------------------------------------------------------------------------------
     def covered(self, viewpoint_xy_m: np.ndarray) -> np.ndarray:
@@ -384,6 +403,27 @@ class CoverageModel:
         blocked[owner[hit]] = True
         visible[unsure] = ~blocked
         return visible
+
+
+#: The attributes :meth:`CoverageModel._build_offset_tables` sets (shared through ``tables_from``).
+_OFFSET_TABLES = (
+    "_target_ok",
+    "_ndx",
+    "_ndy",
+    "_inc_rhs",
+    "_dist",
+    "_dx",
+    "_dy",
+    "_nbins",
+    "_target_bin",
+    "_bmin",
+    "_bmax",
+    "_ov_first",
+    "_ov_count",
+    "_full_first",
+    "_full_count",
+    "_blocker_ok",
+)
 
 
 def _expand(first: np.ndarray, count: np.ndarray, modulo: int | None) -> np.ndarray:

@@ -480,7 +480,9 @@ class MissionPlanner:
                 self._full_region_version = self._map_version
             assert self._full_region is not None
             region = without_observed(self._full_region, self.observed)
-            self._model = CoverageModel(grid, region, SensorModel.from_params(self.params))
+            self._model = CoverageModel(
+                grid, region, SensorModel.from_params(self.params), tables_from=self._model
+            )
             self._model_key = key
         assert self._model is not None
         return self._model

@@ -424,3 +424,29 @@ def test_coverage_only_grows_as_viewpoints_are_added(seed, n_viewpoints, p_occup
         previous_count, union = count, grown
     assert int(previous_count.sum()) == sum(s.size for s in sets)
     assert model.coverage_count(np.zeros((0, 2))).sum() == 0
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), p_occupied=st.floats(0.0, 0.3))
+def test_shared_offset_tables_change_nothing(seed, p_occupied):
+    # A model built with an earlier model's tables (another map, another grid width) answers exactly
+    # like one built from scratch; a different sensor or bin count is not shared but rebuilt.
+    earlier = CoverageModel(
+        random_map(seed + 1, 31, 17, 0.1, 0.0),
+        informative_region(random_map(seed + 1, 31, 17, 0.1, 0.0), 0.8),
+        sensor(max_range_m=2.0),
+    )
+    grid = random_map(seed, 24, 28, p_occupied, 0.05)
+    region = informative_region(grid, 0.8)
+    sens = sensor(max_range_m=2.0)
+    fresh = CoverageModel(grid, region, sens)
+    shared = CoverageModel(grid, region, sens, tables_from=earlier)
+    assert shared._target_bin is earlier._target_bin
+    other = CoverageModel(grid, region, sensor(max_range_m=2.5), tables_from=earlier)
+    assert other._target_bin is not earlier._target_bin
+    assert CoverageModel(grid, region, sens, angle_bins=64, tables_from=earlier)._nbins == 64
+    reference_other = CoverageModel(grid, region, sensor(max_range_m=2.5))
+    for r, c in np.argwhere(grid.free)[:6]:
+        xy = centre_xy(grid, r, c)
+        np.testing.assert_array_equal(shared.covered(xy), fresh.covered(xy))
+        np.testing.assert_array_equal(other.covered(xy), reference_other.covered(xy))
