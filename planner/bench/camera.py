@@ -5,18 +5,21 @@ default :class:`~planner.params.Params` (640 x 480, 57 x 43 degrees, 0.5-8 m, ti
 free poses with the most clearance in different parts of the world (1 with ``quick``, else 3), one
 observation of ``camera_pan_positions`` (7) images at each.
 
-- ``embree_raw_rays_per_s``: the bare primitive the camera uses, ``mesh.ray.intersects_first`` (Embree
-  through trimesh), on exactly the rays of each image.
-- ``camera_rays_per_s``: the whole pipeline per image: ray directions for the pose, the same cast,
-  exact hit points, depth-range filter, colours, and adding the points to a
-  :class:`~planner.mapping.cloud.VoxelCloud` (``cloud_voxel_size_m``).
-- ``camera_pipeline_over_raw``: their ratio (1.0 would mean the pipeline costs nothing on top).
+- ``embree_raw_rays_per_s``: the bare primitive the camera uses, one Embree (embreex) first-hit query
+  on exactly the rays of each image, on one thread.
+- ``camera_rays_per_s``: the whole pipeline per image: the camera's capture (ray directions for the
+  pose, the cast on ``camera_threads`` threads, exact hit points, depth-range filter, colours) and
+  adding the points to a :class:`~planner.mapping.cloud.VoxelCloud` (``cloud_voxel_size_m``).
+- ``camera_capture_rays_per_s`` and ``camera_capture_rays_per_s_single_thread``: the capture alone,
+  with the camera's default threads and with ``threads=1``; ``camera_threaded_over_single`` their
+  ratio (about the number of idle cores, at most ``camera_threads``), ``camera_capture_over_raw`` the
+  threaded capture against bare Embree (above 1 when the threads more than pay for the pipeline).
+- ``camera_pipeline_over_raw``: pipeline against bare Embree.
 
-Raw and pipeline are timed image by image, interleaved (alternating which goes first), and each
-image's time is the best of a few sweeps (each sweep starts a fresh cloud so it repeats the same
-work), because this machine is shared. About 40% of ``intersects_first``'s time is trimesh's own
-input handling (float copies and ``util.unitize``, whose ``np.dot`` goes to BLAS): on a busy 2-core
-machine ``OPENBLAS_NUM_THREADS=1`` roughly doubles both rates, and leaves their ratio alone.
+Raw, threaded, single-thread and pipeline are timed image by image, interleaved (rotating which goes
+first), and each image's time is the best of a few sweeps (each sweep starts a fresh cloud so it
+repeats the same work), because this machine is shared. On a busy 2-core machine the threaded figures
+drop first: they need a second core.
 Also reported: ``camera_points_per_image`` (valid pixels, mean) and ``camera_cloud_voxels`` (the cloud
 after one sweep).
 
@@ -63,6 +66,7 @@ def run(quick: bool) -> dict:
     truth = ground_truth_grid(world, params.grid_resolution_m, params.lidar_height_m)
     poses = bench_poses(clearance_m(truth), truth.spec.cell_to_world, 1 if quick else 3)
     camera = RgbdCamera.from_params(scene.mesh, params)
+    single = _single_thread(scene.mesh, params)
     pans = [
         2.0 * math.pi * k / params.camera_pan_positions for k in range(params.camera_pan_positions)
     ]
@@ -70,6 +74,8 @@ def run(quick: bool) -> dict:
     sweeps = 2 if quick else 4
 
     raw_s = np.full(len(images), np.inf)
+    threaded_s = np.full(len(images), np.inf)
+    single_s = np.full(len(images), np.inf)
     pipe_s = np.full(len(images), np.inf)
     points = np.zeros(len(images), dtype=np.int64)
     voxels = 0
@@ -78,19 +84,31 @@ def run(quick: bool) -> dict:
         for i, (pose, pan) in enumerate(images):
             origins = camera.embree_origins(camera.origin(pose))
             dirs = camera.ray_directions(pose, pan)
-            # Alternate which of the two goes first, so neither always finds the caches warm.
-            raw_first = sweep % 2 == 0
-            if raw_first:
-                raw_t = _time_raw(camera.embree_scene, origins, dirs)
-            t0 = time.perf_counter()
-            capture = camera.capture(pose, pan)
-            cloud.add(capture.points_xyz_m, capture.colors_rgb, row_stride=capture.image_width_px)
-            pipe_t = time.perf_counter() - t0
-            if not raw_first:
-                raw_t = _time_raw(camera.embree_scene, origins, dirs)
-            raw_s[i] = min(raw_s[i], raw_t)
-            pipe_s[i] = min(pipe_s[i], pipe_t)
-            points[i] = len(capture)
+
+            def raw(origins=origins, dirs=dirs) -> None:
+                camera.embree_scene.run(origins, dirs)
+
+            def pipeline(pose=pose, pan=pan, cloud=cloud) -> int:
+                capture = camera.capture(pose, pan)
+                cloud.add(
+                    capture.points_xyz_m, capture.colors_rgb, row_stride=capture.image_width_px
+                )
+                return len(capture)
+
+            timed = [
+                (raw_s, raw),
+                (threaded_s, lambda pose=pose, pan=pan: camera.capture(pose, pan)),
+                (single_s, lambda pose=pose, pan=pan: single.capture(pose, pan)),
+                (pipe_s, pipeline),
+            ]
+            # Rotate which goes first, so none always finds the caches warm.
+            shift = (sweep + i) % len(timed)
+            for best, work in timed[shift:] + timed[:shift]:
+                t0 = time.perf_counter()
+                result = work()
+                best[i] = min(best[i], time.perf_counter() - t0)
+                if work is pipeline:
+                    points[i] = result
         voxels = len(cloud)
 
     empty_ms, large_ms, large_voxels = _cloud_scaling(
@@ -99,11 +117,19 @@ def run(quick: bool) -> dict:
         1_000_000 if quick else 3_000_000,
     )
 
+    camera.close()
     rays = len(images) * camera.pixel_count
     raw_rate = rays / float(raw_s.sum())
+    threaded_rate = rays / float(threaded_s.sum())
+    single_rate = rays / float(single_s.sum())
     pipe_rate = rays / float(pipe_s.sum())
     return {
         "camera_rays_per_s": round(pipe_rate),
+        "camera_capture_rays_per_s": round(threaded_rate),
+        "camera_capture_rays_per_s_single_thread": round(single_rate),
+        "camera_threads": camera.threads,
+        "camera_threaded_over_single": round(threaded_rate / single_rate, 3),
+        "camera_capture_over_raw": round(threaded_rate / raw_rate, 3),
         "embree_raw_rays_per_s": round(raw_rate),
         "camera_pipeline_over_raw": round(pipe_rate / raw_rate, 3),
         "camera_points_per_image": round(float(points.mean())),
@@ -115,11 +141,20 @@ def run(quick: bool) -> dict:
     }
 
 
-def _time_raw(embree_scene, origins: np.ndarray, dirs: np.ndarray) -> float:
-    """Seconds for one bare Embree first-hit query on the rays (prepared float32 arrays)."""
-    t0 = time.perf_counter()
-    embree_scene.run(origins, dirs)
-    return time.perf_counter() - t0
+def _single_thread(mesh, params: Params) -> RgbdCamera:
+    """The camera of ``params`` casting on the caller's thread only."""
+    return RgbdCamera(
+        mesh,
+        width_px=params.camera_width_px,
+        height_px=params.camera_height_px,
+        hfov_rad=math.radians(params.camera_hfov_deg),
+        vfov_rad=math.radians(params.camera_vfov_deg),
+        min_range_m=params.depth_min_range_m,
+        max_range_m=params.depth_max_range_m,
+        mount_height_m=params.camera_mount_height_m,
+        tilt_rad=math.radians(params.camera_tilt_deg),
+        threads=1,
+    )
 
 
 def _cloud_scaling(capture, voxel_size_m: float, filler_voxels: int) -> tuple[float, float, int]:

@@ -5,6 +5,13 @@
   a fully explored robot map here; this is a benchmark input, not something a mission does).
 - ``mission_realtime_factor_env_a``: an integrated env_a mission with the full 640x480 camera,
   ``total_time_s / wall_time_s`` (the issue asks for at least 100). ``--quick`` runs env_b instead.
+- ``mission_stage_s_env_a``: where that wall time went, seconds: ``camera`` (the simulated RGB-D
+  images, Embree on the camera's threads), ``cloud`` (adding them to the voxel cloud), ``lidar`` (the
+  simulated scans), ``mapping`` (log-odds integration, map classification, traversable mask and
+  graph), ``frontiers``, ``viewpoints`` (informative region, candidates, GHEC, coverage checks),
+  ``route`` (path lengths, tour, paths) and ``other`` (the rest: loop, snapshots, robot motion).
+  ``mission_share_*_env_a`` gives the three groups as shares of the wall time: camera (+ cloud),
+  lidar + mapping, planning (frontiers + viewpoints + route).
 """
 
 from __future__ import annotations
@@ -55,11 +62,33 @@ def run(quick: bool) -> dict:
     t0 = time.perf_counter()
     snap = session.run()
     wall = time.perf_counter() - t0
+    compute = snap.compute_time_s
+    # The simulator's own sensor time (not part of the planner's compute times); the bench reads
+    # the session's simulator, which the planner never sees.
+    sensors = session._sim.sensor_wall_s
+    stages = {
+        "camera": sensors["camera"],
+        "cloud": compute.get("camera", 0.0) - sensors["camera"],
+        "lidar": sensors["lidar"],
+        "mapping": compute.get("mapping", 0.0),
+        "frontiers": compute.get("frontiers", 0.0),
+        "viewpoints": compute.get("viewpoints", 0.0),
+        "route": compute.get("route", 0.0),
+    }
+    stages["other"] = wall - sum(stages.values())
+    suffix = world_name
     return {
         "replan_s_env_a": round(replan_s, 4),
         "replan_viewpoints_env_a": viewpoints,
-        f"mission_realtime_factor_{world_name}": round(snap.metrics.t_s / wall, 1),
-        f"mission_wall_s_{world_name}": round(wall, 2),
-        f"mission_total_time_s_{world_name}": round(snap.metrics.t_s, 1),
-        f"mission_status_{world_name}": snap.status,
+        f"mission_realtime_factor_{suffix}": round(snap.metrics.t_s / wall, 1),
+        f"mission_wall_s_{suffix}": round(wall, 2),
+        f"mission_total_time_s_{suffix}": round(snap.metrics.t_s, 1),
+        f"mission_status_{suffix}": snap.status,
+        f"mission_stage_s_{suffix}": {k: round(v, 2) for k, v in stages.items()},
+        f"mission_share_camera_{suffix}": round((stages["camera"] + stages["cloud"]) / wall, 3),
+        f"mission_share_lidar_map_{suffix}": round((stages["lidar"] + stages["mapping"]) / wall, 3),
+        f"mission_share_planning_{suffix}": round(
+            (stages["frontiers"] + stages["viewpoints"] + stages["route"]) / wall, 3
+        ),
+        f"mission_camera_threads_{suffix}": session._sim.camera.threads,
     }

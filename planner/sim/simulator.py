@@ -8,11 +8,13 @@ returns sensor data only; localisation is not simulated, so poses are the true o
 
 Time model: turning in place at ``robot_turn_rate_deg_s``, driving at ``robot_linear_speed_mps``,
 ``camera_time_per_image_s`` per RGB-D image; computation takes no simulated time (so missions are
-deterministic; the wall-clock compute time is reported separately).
+deterministic; the wall-clock compute time is reported separately). :attr:`Simulator.sensor_wall_s`
+adds up the wall-clock time the simulated sensors themselves take (for benchmarks).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -121,16 +123,24 @@ class Simulator:
         pose = resolve_start(world, self.ground_truth, params.robot_radius_m, start)
         self.robot = SimRobot.from_params(params, pose)
         self.body = RobotBody(self)
+        #: Wall-clock seconds spent simulating each sensor so far ("lidar", "camera"): the cost of
+        #: the simulation itself, which the planner's compute times do not include.
+        self.sensor_wall_s: dict[str, float] = {"lidar": 0.0, "camera": 0.0}
 
     @property
     def trajectory(self) -> np.ndarray:
         return self.robot.trajectory
 
     def scan(self) -> LidarScan:
-        return self.lidar.scan(self.ground_truth, self.robot.pose)
+        t0 = time.perf_counter()
+        scan = self.lidar.scan(self.ground_truth, self.robot.pose)
+        self.sensor_wall_s["lidar"] += time.perf_counter() - t0
+        return scan
 
     def capture(self) -> list[DepthCapture]:
+        t0 = time.perf_counter()
         captures = self.camera.observe(self.robot.pose, self.params.camera_pan_positions)
+        self.sensor_wall_s["camera"] += time.perf_counter() - t0
         self.robot.wait(self.params.camera_time_per_image_s * self.params.camera_pan_positions)
         return captures
 
