@@ -40,7 +40,6 @@ from __future__ import annotations
 import itertools
 import math
 import os
-import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -157,10 +156,9 @@ class RgbdCamera:
         row_cuts = np.linspace(0, self.height_px, min(self.threads, self.height_px) + 1)
         cuts = np.round(row_cuts).astype(int) * self.width_px
         self._bands = [(int(a), int(b)) for a, b in itertools.pairwise(cuts) if b > a]
-        # The pool starts on the first threaded capture (a camera that never captures owns no
-        # threads); the lock makes that start safe when two threads capture at once.
-        self._pool: ThreadPoolExecutor | None = None
-        self._pool_lock = threading.Lock()
+        # The executor starts its threads on the first threaded capture: a camera that never
+        # captures owns none.
+        self._pool = self._new_pool()
         # Embree directly (trimesh's wrapper re-normalises and copies every ray, ~40% of a cast):
         # float32 vertices shifted to the mesh's lower corner, as trimesh does, for precision.
         vertices = np.asarray(mesh.vertices, dtype=np.float64)
@@ -301,9 +299,8 @@ class RgbdCamera:
         )
 
     def close(self) -> None:
-        """Stop the worker threads (a later capture starts them again)."""
-        with self._pool_lock:
-            pool, self._pool = self._pool, None
+        """Stop the worker threads (a later capture starts new ones)."""
+        pool, self._pool = self._pool, self._new_pool()
         if pool is not None:
             pool.shutdown(wait=True)
 
@@ -312,10 +309,10 @@ class RgbdCamera:
         origin = self.origin(pose)
         tables = [self._face_tables(origin, pose.theta_rad + pan) for pan in pans_rad]
         jobs = [(table, band) for table in tables for band in self._bands]
-        if self.threads == 1 or len(jobs) == 1:
+        pool = self._pool
+        if pool is None or len(jobs) == 1:
             parts = [self._cast_band(origin, table, band) for table, band in jobs]
         else:
-            pool = self._thread_pool()
             futures = [pool.submit(self._cast_band, origin, table, band) for table, band in jobs]
             parts = [f.result() for f in futures]
         n_bands = len(self._bands)
@@ -336,11 +333,10 @@ class RgbdCamera:
             )
         return captures
 
-    def _thread_pool(self) -> ThreadPoolExecutor:
-        with self._pool_lock:
-            if self._pool is None:
-                self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="rgbd-camera")
-            return self._pool
+    def _new_pool(self) -> ThreadPoolExecutor | None:
+        if self.threads == 1:
+            return None
+        return ThreadPoolExecutor(self.threads, thread_name_prefix="rgbd-camera")
 
     def _face_tables(self, origin: np.ndarray, yaw: float) -> tuple:
         """Per-face quantities of one image (yaw ``yaw``, optical centre ``origin``), shared by its
