@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -20,6 +21,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seeds", type=int, default=3, metavar="K", help="seeds 0..K-1 (default 3)"
     )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="missions run at once in worker processes (default: the CPUs this process may use)",
+    )
     parser.add_argument("--out", required=True, metavar="DIR")
 
 
@@ -29,6 +37,12 @@ def run(args: argparse.Namespace) -> int:
             f"vantage compare: error: --seeds must be at least 1, got {args.seeds}", file=sys.stderr
         )
         return 2
+    if args.jobs is not None and args.jobs < 1:
+        print(
+            f"vantage compare: error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr
+        )
+        return 2
+    jobs = args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
     params = params_from_args(args)
     world, start = world_from_args(args)
     if start is not None:
@@ -42,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    table = compare_strategies(world, params, list(range(args.seeds)), progress=progress)
+    table = compare_strategies(world, params, list(range(args.seeds)), progress=progress, jobs=jobs)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "table.json", (json.dumps(table.to_dict(), indent=2) + "\n").encode())

@@ -130,24 +130,55 @@ class ComparisonTable:
         return "\n".join(lines) + "\n"
 
 
+def run_mission_metrics(world: World, params: Params, seed: int, strategy: str) -> dict:
+    """One headless mission to its end; its ``metrics.json`` content (a worker's job)."""
+    from planner.mission.artifacts import metrics_dict
+    from planner.mission.session import Session
+
+    session = Session()
+    session.reset(world, params, seed, strategy)
+    session.run()
+    return metrics_dict(session)
+
+
 def compare_strategies(
     world: World,
     params: Params,
     seeds: list[int],
     progress: Callable[[str, int, dict], None] | None = None,
+    jobs: int = 1,
 ) -> ComparisonTable:
-    """Run both strategies for every seed (sequentially, headless) and tabulate Table I."""
-    from planner.mission.artifacts import metrics_dict
-    from planner.mission.session import Session
+    """Run both strategies for every seed (headless) and tabulate Table I.
 
-    runs: dict[str, list[dict]] = {s: [] for s in STRATEGIES}
-    for seed in seeds:
-        for strategy in STRATEGIES:
-            session = Session()
-            session.reset(world, params, seed, strategy)
-            session.run()
-            metrics = metrics_dict(session)
-            runs[strategy].append(metrics)
+    Args:
+        jobs: missions run at once. 1 runs them one after another in this process; more runs them in
+            that many worker processes (started with ``spawn``, so a caller's threads are not
+            copied). Missions are independent and deterministic, so the table does not depend on
+            ``jobs``; ``progress`` is then called in completion order.
+    """
+    if jobs < 1:
+        raise ValueError(f"jobs must be at least 1, got {jobs}")
+    order = [(seed, strategy) for seed in seeds for strategy in STRATEGIES]
+    results: dict[tuple[int, str], dict] = {}
+    if jobs == 1 or len(order) == 1:
+        for seed, strategy in order:
+            results[seed, strategy] = run_mission_metrics(world, params, seed, strategy)
             if progress is not None:
-                progress(strategy, seed, metrics)
+                progress(strategy, seed, results[seed, strategy])
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(jobs, len(order)), mp_context=context) as pool:
+            futures = {
+                pool.submit(run_mission_metrics, world, params, seed, strategy): (seed, strategy)
+                for seed, strategy in order
+            }
+            for future in as_completed(futures):
+                seed, strategy = futures[future]
+                results[seed, strategy] = future.result()
+                if progress is not None:
+                    progress(strategy, seed, results[seed, strategy])
+    runs = {s: [results[seed, s] for seed in seeds] for s in STRATEGIES}
     return ComparisonTable(world=world.name, seeds=tuple(seeds), runs=runs)

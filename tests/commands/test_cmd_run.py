@@ -192,6 +192,48 @@ def test_compare_writes_table_i_for_both_strategies(capsys, tmp_path):
     assert "tiny_two_rooms" in markdown
 
 
+def test_compare_gives_the_same_table_in_worker_processes(capsys, tmp_path):
+    """--jobs runs missions in spawned workers; missions are deterministic, so only timings differ."""
+    tables = {}
+    for jobs in ("1", "2"):
+        out = tmp_path / f"cmp{jobs}"
+        assert (
+            main(
+                [
+                    "compare",
+                    "--world",
+                    TINY,
+                    "--seeds",
+                    "1",
+                    "--jobs",
+                    jobs,
+                    "--out",
+                    str(out),
+                    *FAST,
+                ]
+            )
+            == 0
+        )
+        tables[jobs] = _strict_json((out / "table.json").read_text())
+    capsys.readouterr()
+    timing = {"wall_time_s", "compute_time_s"}
+    for strategy in ("integrated", "separate"):
+        one, two = (
+            {k: v for k, v in tables[j]["runs"][strategy][0].items() if k not in timing}
+            for j in ("1", "2")
+        )
+        assert one == two
+    assert tables["1"]["rows"] == tables["2"]["rows"]
+
+
+def test_compare_refuses_zero_jobs(capsys, tmp_path):
+    line = _error_line(
+        capsys, ["compare", "--world", TINY, "--jobs", "0", "--out", str(tmp_path / "c")]
+    )
+    assert "--jobs" in line and "0" in line
+    assert not (tmp_path / "c").exists()
+
+
 def test_compare_needs_at_least_one_seed(capsys, tmp_path):
     line = _error_line(
         capsys, ["compare", "--world", TINY, "--seeds", "0", "--out", str(tmp_path / "c")]
