@@ -237,7 +237,11 @@ class MissionPlanner:
             result = body.drive(
                 path,
                 max_distance_m=limit,
-                on_scan=lambda scan, path=path: self._on_scan(scan, path),
+                # Past the time cap the drive stops at the next scan, so a mission ends "timeout"
+                # within one scan spacing of its cap instead of finishing a long leg first.
+                on_scan=lambda scan, path=path: (
+                    self._on_scan(scan, path) and body.t_s < p.mission_time_limit_s
+                ),
             )
             if not result.reached:
                 if target.kind == "exploration":

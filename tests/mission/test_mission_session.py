@@ -470,6 +470,24 @@ def test_a_tiny_time_cap_ends_in_timeout_naming_the_cap(tiny_world, fast_params)
     assert end.timeline[-1].kind == "end"
 
 
+def test_a_time_cap_stops_a_drive_at_the_next_scan(tiny_world, fast_params):
+    """The cap is checked on the way, not only between legs: past the cap the robot drives at most one
+    scan spacing more (an observation under way still finishes)."""
+    # Long legs: without the check a drive ran to its end, metres past the cap.
+    p = fast_params.with_updates({"exploration_recheck_distance_m": 20.0})
+    for cap_s in (7.0, 23.0, 41.0, 57.0):
+        session = Session()
+        session.reset(tiny_world, p.with_updates({"mission_time_limit_s": cap_s}), 0)
+        end = session.run()
+        assert end.status == "timeout", end.status_reason
+        traj = session.trajectory  # (N, 4) t_s, x_m, y_m, theta_rad
+        after = traj[traj[:, 0] >= cap_s - 1e-9]
+        past_m = (
+            float(np.sum(np.hypot(*np.diff(after[:, 1:3], axis=0).T))) if len(after) > 1 else 0.0
+        )
+        assert past_m <= p.lidar_scan_spacing_m + 1e-6, (cap_s, past_m)
+
+
 #: A 4 m x 3 m room with a closet behind a 0.3 m slit: the LIDAR sees part of the closet through the
 #: slit, the robot (0.5 m across) cannot pass, so a frontier stays in view that no drive resolves.
 CLOSET_YAML = """
