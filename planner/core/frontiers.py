@@ -419,13 +419,16 @@ def select_exploration_target(
     earlier cluster. The robot's own start cell is the nearest traversable cell to it (the robot may
     stand inside the inflated band after a close pass).
 
-    With ``all_lengths=False`` the Dijkstra first stops at L1 = max(4 x the straight-line distance to
-    the nearest target, 4 m) and only if no target lies within L1 runs again without a limit. The
-    choice is the same as with every length: the limited search gives every node within L1 exactly
-    the unlimited value (:meth:`GridGraph.path_cells`), so every target whose path length is <= L1
+    With ``all_lengths=False`` the Dijkstra stops at a limit L, first 1.5 x the straight-line
+    distance to the nearest target + 0.5 m (no path is shorter than that distance, and indoors the
+    closest is rarely more than a few tenths longer), doubled until some target lies within L. The
+    choice is the same as with every length: the limited search gives every node within L exactly
+    the unlimited value (:meth:`GridGraph.path_cells`), so every target whose path length is <= L
     (in particular the closest one, and any tied with it, if some target was found) has its exact
-    length, and every target not found is longer than L1, so longer than the one found. Only
-    ``path_lengths_m`` differs: inf beyond ``search_limit_m``.
+    length, and every target not found is longer than L, so longer than the one found. Only
+    ``path_lengths_m`` differs: inf beyond ``search_limit_m``. The searched disc grows
+    geometrically, so the repeats cost at most a constant factor over the last search, which is
+    usually over a few metres instead of the whole map.
 
     Args:
         clusters: from :func:`cluster_frontiers` on the same map (targets are recomputed here).
@@ -540,17 +543,18 @@ def _select(
     if not found:
         return none(f"all {len(clusters)} frontier clusters are set aside", memory)
     target_rc = np.array([targets[i] for i in found], dtype=np.int64)
+    target_nodes = graph.node_of[target_rc[:, 0], target_rc[:, 1]]
     limit_m = math.inf
     if not all_lengths:
         straight_m = float(np.min(np.hypot(*(target_rc - start).T))) * spec.resolution_m
-        limit_m = max(4.0 * straight_m, 4.0)
-    field_m = graph.distances_from(start[None, :], limit_m=limit_m)[0]
-    lengths[found] = field_m[target_rc[:, 0], target_rc[:, 1]]
-    if not np.any(np.isfinite(lengths)):
-        # Every target lies farther than L1 (they are all reachable): search the whole component.
-        limit_m = math.inf
-        field_m = graph.distances_from(start[None, :])[0]
-        lengths[found] = field_m[target_rc[:, 0], target_rc[:, 1]]
+        limit_m = 1.5 * straight_m + 0.5
+    while True:
+        node_m = graph.node_distances_from(start[None, :], limit_m=limit_m)[0]
+        lengths[found] = node_m[target_nodes]
+        # Every target is reachable (same component as the start), so a large enough limit finds one.
+        if np.any(np.isfinite(lengths)) or not np.isfinite(limit_m):
+            break
+        limit_m *= 2.0
     best = int(np.argmin(lengths))
     target = targets[best]
     assert target is not None

@@ -458,7 +458,7 @@ def _corridor_map(gap_far: bool) -> OccupancyGrid:
     return _grid(cells)
 
 
-def test_a_near_frontier_stops_the_search_early_and_a_far_one_searches_everything():
+def test_the_search_limit_doubles_until_the_closest_frontier_lies_within_it():
     for gap_far in (False, True):
         grid = _corridor_map(gap_far)
         graph = GridGraph(traversable_mask(grid, RADIUS_M), grid.spec)
@@ -478,14 +478,16 @@ def test_a_near_frontier_stops_the_search_early_and_a_far_one_searches_everythin
         )
         assert fast.cluster.key == full.cluster.key and fast.path_length_m == full.path_length_m
         assert full.cluster.centroid_rc[1] < 20  # A wins: the detour is shorter than B
-        if not gap_far:
-            # A's path (round the wall's lower end, 2.6 m) is inside L1 = 4 m; B's 10.6 m is not.
-            assert fast.search_limit_m == 4.0
-            assert np.isfinite(full.path_lengths_m).all()
-            assert np.isinf(fast.path_lengths_m).sum() == 1
-        else:
-            # A's way round both walls is about 6 m, more than L1 = 4 m: the second search has no
-            # limit and all lengths are exact.
-            assert full.path_length_m > 4.0
-            assert fast.search_limit_m == np.inf
-            assert np.array_equal(fast.path_lengths_m, full.path_lengths_m)
+        assert np.isfinite(full.path_lengths_m).all()
+        # The limit starts at 1.5 x A's straight distance (0.25 m across the wall) + 0.5 m and
+        # doubles until A's path (round the wall's lower end, 2.6 m; round both walls, about 6 m)
+        # is inside it; a target beyond the limit (B, over 9 m, when A is near) has no length.
+        straight_m = float(np.min(np.hypot(*(fast.target_rc - [10, 5]))) * grid.spec.resolution_m)
+        limits = [(1.5 * straight_m + 0.5) * 2.0**k for k in range(8)]
+        assert fast.search_limit_m in limits
+        assert fast.search_limit_m >= full.path_length_m > fast.search_limit_m / 2
+        assert full.path_length_m > 4.0 if gap_far else full.path_length_m < 3.0
+        beyond = full.path_lengths_m > fast.search_limit_m
+        assert np.array_equal(np.isinf(fast.path_lengths_m), beyond)
+        assert np.array_equal(fast.path_lengths_m[~beyond], full.path_lengths_m[~beyond])
+        assert beyond.sum() == (0 if gap_far else 1)
