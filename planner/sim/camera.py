@@ -30,7 +30,8 @@ Frames and conventions:
 
 Threads: Embree's query releases the GIL, and so do numpy's loops over large arrays, so an image is
 cast as ``threads`` contiguous bands of pixel rows on a small thread pool the camera owns (an
-observation queues the bands of all its pans at once). Every pixel is computed by the same
+observation queues the bands of all its pans at once, and :meth:`RgbdCamera.observe_stream` hands out
+each image as soon as it is cast, so the caller can use it while the pool casts the next). Every pixel is computed by the same
 expressions whichever band it is in, and the bands are concatenated in pixel order, so the result is
 bit-identical to a single-threaded capture (``threads=1``, which uses no pool).
 """
@@ -40,6 +41,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -292,9 +294,18 @@ class RgbdCamera:
 
         Starts at the robot's heading (pan 0) and turns counter-clockwise (see the module docstring).
         """
+        return list(self.observe_stream(pose, pan_positions))
+
+    def observe_stream(self, pose: Pose2D, pan_positions: int) -> Iterator[DepthCapture]:
+        """:meth:`observe` image by image: every image is queued on the pool now, and the iterator
+        yields each one, in pan order, as soon as its bands are cast.
+
+        So a caller can use one image (add it to a cloud) while the pool casts the next ones; the
+        images are the same as :meth:`observe`'s, bit for bit.
+        """
         if int(pan_positions) != pan_positions or pan_positions < 1:
             raise ValueError(f"pan_positions must be a positive integer, got {pan_positions}")
-        return self._cast_images(
+        return self._stream_images(
             pose, [2.0 * math.pi * k / pan_positions for k in range(int(pan_positions))]
         )
 
@@ -306,32 +317,42 @@ class RgbdCamera:
 
     def _cast_images(self, pose: Pose2D, pans_rad: list[float]) -> list[DepthCapture]:
         """The images at ``pans_rad``, every band of every image queued on the pool at once."""
+        return list(self._stream_images(pose, pans_rad))
+
+    def _stream_images(self, pose: Pose2D, pans_rad: list[float]) -> Iterator[DepthCapture]:
+        """Queue every band of every image at ``pans_rad`` on the pool now; the iterator yields the
+        images in order as their bands complete (on the caller's thread without a pool)."""
         origin = self.origin(pose)
         tables = [self._face_tables(origin, pose.theta_rad + pan) for pan in pans_rad]
-        jobs = [(table, band) for table in tables for band in self._bands]
         pool = self._pool
-        if pool is None or len(jobs) == 1:
-            parts = [self._cast_band(origin, table, band) for table, band in jobs]
+        if pool is None or len(pans_rad) * len(self._bands) == 1:
+            pending = [
+                [(lambda t=table, b=band: self._cast_band(origin, t, b)) for band in self._bands]
+                for table in tables
+            ]
         else:
-            futures = [pool.submit(self._cast_band, origin, table, band) for table, band in jobs]
-            parts = [f.result() for f in futures]
-        n_bands = len(self._bands)
-        captures = []
-        for i, pan in enumerate(pans_rad):
-            mine = parts[i * n_bands : (i + 1) * n_bands]
-            if n_bands == 1:
-                points, colors, face, pix = mine[0]
+            pending = [
+                [pool.submit(self._cast_band, origin, table, band).result for band in self._bands]
+                for table in tables
+            ]
+        return self._assembled(origin, pose, pans_rad, pending)
+
+    def _assembled(
+        self, origin: np.ndarray, pose: Pose2D, pans_rad: list[float], pending: list[list]
+    ) -> Iterator[DepthCapture]:
+        """Each image from its bands' results (``pending[i]``: one callable per band), in order."""
+        for pan, bands in zip(pans_rad, pending, strict=True):
+            parts = [get() for get in bands]
+            if len(parts) == 1:
+                points, colors, face, pix = parts[0]
             else:
                 points, colors, face, pix = (
-                    np.concatenate(column) for column in zip(*mine, strict=True)
+                    np.concatenate(column) for column in zip(*parts, strict=True)
                 )
             own_origin = origin.copy()
             for array in (points, colors, face, pix, own_origin):
                 array.flags.writeable = False
-            captures.append(
-                DepthCapture(points, colors, face, pix, own_origin, pose, pan, self.width_px)
-            )
-        return captures
+            yield DepthCapture(points, colors, face, pix, own_origin, pose, pan, self.width_px)
 
     def _new_pool(self) -> ThreadPoolExecutor | None:
         if self.threads == 1:

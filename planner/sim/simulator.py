@@ -15,7 +15,7 @@ adds up the wall-clock time the simulated sensors themselves take (for benchmark
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,8 +65,12 @@ class RobotBody:
         """One 360-degree LIDAR scan from the current pose."""
         return self._sim.scan()
 
-    def capture(self) -> list[DepthCapture]:
-        """The observation of Sec. III-C: one RGB-D image per pan position; advances the clock."""
+    def capture(self) -> Iterator[DepthCapture]:
+        """The observation of Sec. III-C: one RGB-D image per pan position; advances the clock.
+
+        The images come in pan order as they are rendered: use each (add it to the cloud) while the
+        next ones are still being cast.
+        """
         return self._sim.capture()
 
     def drive(
@@ -137,12 +141,22 @@ class Simulator:
         self.sensor_wall_s["lidar"] += time.perf_counter() - t0
         return scan
 
-    def capture(self) -> list[DepthCapture]:
+    def capture(self) -> Iterator[DepthCapture]:
         t0 = time.perf_counter()
-        captures = self.camera.observe(self.robot.pose, self.params.camera_pan_positions)
+        images = self.camera.observe_stream(self.robot.pose, self.params.camera_pan_positions)
         self.sensor_wall_s["camera"] += time.perf_counter() - t0
         self.robot.wait(self.params.camera_time_per_image_s * self.params.camera_pan_positions)
-        return captures
+        return self._timed(images)
+
+    def _timed(self, images: Iterator[DepthCapture]) -> Iterator[DepthCapture]:
+        """``images``, adding the time spent waiting for each to ``sensor_wall_s["camera"]``."""
+        while True:
+            t0 = time.perf_counter()
+            image = next(images, None)
+            self.sensor_wall_s["camera"] += time.perf_counter() - t0
+            if image is None:
+                return
+            yield image
 
     def drive(
         self, path_xy_m: np.ndarray, max_distance_m: float, on_scan: Callable[[LidarScan], bool]
