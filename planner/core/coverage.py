@@ -152,14 +152,16 @@ class SensorModel:
 def viewpoint_cell(grid: OccupancyGrid, viewpoint_xy_m: np.ndarray) -> tuple[int, int] | None:
     """The ``(row, col)`` a viewpoint (2,) (x, y) m stands in, or None if outside the grid or not FREE."""
     xy = np.asarray(viewpoint_xy_m, dtype=np.float64)
-    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+    if xy.shape != (2,) or not (math.isfinite(xy[0]) and math.isfinite(xy[1])):
         raise ValueError(
             f"viewpoint_xy_m must be a finite (2,) point (x, y), got {viewpoint_xy_m!r}"
         )
-    rc = grid.spec.world_to_cell(xy)
-    if not grid.spec.contains(rc):
+    # GridSpec.world_to_cell's float64 expressions on Python floats (the same IEEE doubles).
+    spec = grid.spec
+    col = math.floor((float(xy[0]) - spec.origin_x_m) / spec.resolution_m)
+    row = math.floor((float(xy[1]) - spec.origin_y_m) / spec.resolution_m)
+    if not (0 <= row < spec.rows and 0 <= col < spec.cols):
         return None
-    row, col = int(rc[0]), int(rc[1])
     if grid.cells[row, col] != Cell.FREE:
         return None
     return row, col
@@ -170,8 +172,8 @@ class CoverageModel:
 
     Build once per map and region (the tables cost some 60 ms for the paper's sensor at 0.05 m), then
     query many viewpoints. The model copies what it needs into padded layers (about 16 MB for a
-    400 x 400 grid), so later changes to the grid's or region's arrays do not affect it; it is
-    read-only after construction.
+    400 x 400 grid), so later changes to the grid's or region's arrays do not affect it; after
+    construction it only remembers the answers it gave, per viewpoint cell.
     """
 
     def __init__(
@@ -200,6 +202,8 @@ class CoverageModel:
         self.grid = grid
         self.region = region
         self.sensor = sensor
+        # Answers by viewpoint cell (the rule depends on the viewpoint only through its cell).
+        self._seen: dict[tuple[int, int], np.ndarray] = {}
         res = grid.spec.resolution_m
         rows, cols = shape
         # Window half-size: every target and every blocker that can meet a segment to it lies within
@@ -227,6 +231,16 @@ class CoverageModel:
         normals[half:-half, half:-half] = region.normals_xy
         self._nx = np.ascontiguousarray(normals[..., 0])
         self._ny = np.ascontiguousarray(normals[..., 1])
+        # Grid rows and columns (first, last) that hold informative cells, None without any: a
+        # window only needs its part inside them (on a partial map or for a region with most cells
+        # observed, often half the window or less).
+        info_rows = np.flatnonzero(self._info.any(axis=1)) - half
+        info_cols = np.flatnonzero(self._info.any(axis=0)) - half
+        self._info_box = (
+            (int(info_rows[0]), int(info_rows[-1]), int(info_cols[0]), int(info_cols[-1]))
+            if info_rows.size
+            else None
+        )
 
         # Window flat index -> grid flat index, relative to the grid cell of the window's corner.
         off = np.arange(-half, half + 1, dtype=np.int64)
@@ -312,25 +326,59 @@ class CoverageModel:
         Args:
             viewpoint_xy_m: (2,) float (x, y), world frame, metres.
         Returns:
-            (K,) int64 sorted flat indices ``row * cols + col`` into the grid; empty if the viewpoint is
-            outside the grid or not on a FREE cell.
+            (K,) int64 sorted flat indices ``row * cols + col`` into the grid, read-only (the model
+            keeps each cell's answer: GHEC and the junction candidates ask for many viewpoints
+            again); empty if the viewpoint is outside the grid or not on a FREE cell.
         """
         cell = viewpoint_cell(self.grid, viewpoint_xy_m)
         if cell is None:
             return np.zeros(0, dtype=np.int64)
-        vr, vc = cell
-        side, half = self._side, self._half
-        # Padded row/col vr..vr+side-1 are grid rows vr-half..vr+half: the window centred on the cell.
-        window = (slice(vr, vr + side), slice(vc, vc + side))
+        seen = self._seen.get(cell)
+        if seen is None:
+            seen = self._covered_from(*cell)
+            seen.flags.writeable = False
+            self._seen[cell] = seen
+        return seen
 
-        # Targets: informative, in range and field of view, facing the viewpoint. Dense over the
-        # window: cheaper than gathering normals for the ~50k informative cells of a cluttered disc.
-        facing = self._nx[window] * self._ndx
-        facing += self._ny[window] * self._ndy
-        t = np.flatnonzero((facing >= self._inc_rhs) & self._info[window] & self._target_ok)
+    def _covered_from(self, vr: int, vc: int) -> np.ndarray:
+        """:meth:`covered` of the viewpoint on grid cell (vr, vc), a FREE cell."""
+        side, half = self._side, self._half
+        if self._info_box is None:
+            return np.zeros(0, dtype=np.int64)
+        # Window rows/cols i = grid row - (vr - half) (padded row vr + i), the viewpoint at
+        # (half, half). Targets can only lie where the window meets the informative box.
+        r0, r1, c0, c1 = self._info_box
+        i0, i1 = max(r0 - vr + half, 0), min(r1 - vr + half, side - 1) + 1
+        j0, j1 = max(c0 - vc + half, 0), min(c1 - vc + half, side - 1) + 1
+        if i0 >= i1 or j0 >= j1:
+            return np.zeros(0, dtype=np.int64)
+
+        # Targets: informative, in range and field of view, facing the viewpoint. Dense over that
+        # part of the window: cheaper than gathering normals for the ~50k informative cells of a
+        # cluttered disc. The incidence test n . (-d) >= cos(max_incidence) |d| is in float32 (the
+        # normals' own precision; half the memory traffic of float64).
+        win, pad = (
+            (slice(i0, i1), slice(j0, j1)),
+            (slice(vr + i0, vr + i1), slice(vc + j0, vc + j1)),
+        )
+        facing = self._nx[pad] * self._ndx[win]
+        facing += self._ny[pad] * self._ndy[win]
+        hits = facing >= self._inc_rhs[win]
+        hits &= self._info[pad]
+        hits &= self._target_ok[win]
+        t = _window_offsets(np.flatnonzero(hits), i0, j0, j1 - j0, side)
         if t.size == 0:
             return np.zeros(0, dtype=np.int64)
-        b = np.flatnonzero(self._blockers[window] & self._blocker_ok)
+        # A blocker that meets the segment to a target lies in the segment's bounding box, so in
+        # the box spanned by the viewpoint and the targets' part of the window.
+        i0, i1, j0, j1 = min(i0, half), max(i1, half + 1), min(j0, half), max(j1, half + 1)
+        win, pad = (
+            (slice(i0, i1), slice(j0, j1)),
+            (slice(vr + i0, vr + i1), slice(vc + j0, vc + j1)),
+        )
+        b = _window_offsets(
+            np.flatnonzero(self._blockers[pad] & self._blocker_ok[win]), i0, j0, j1 - j0, side
+        )
         t = t[self._visible(t, b)]
         # Window order is row-major, hence so is the grid order: the result is sorted.
         return self._to_grid[t] + ((vr - half) * self.grid.spec.cols + (vc - half))
@@ -424,6 +472,20 @@ _OFFSET_TABLES = (
     "_full_count",
     "_blocker_ok",
 )
+
+
+def _window_offsets(k: np.ndarray, i0: int, j0: int, width: int, side: int) -> np.ndarray:
+    """Window flat offsets ``i * side + j`` of the (K,) int64 flat indices ``k`` into the part of
+    the window from row ``i0`` and column ``j0`` that is ``width`` columns wide (order kept)."""
+    if width == side:
+        k += i0 * side
+        return k
+    i, j = np.divmod(k, width)
+    i += i0
+    i *= side
+    i += j
+    i += j0
+    return i
 
 
 def _expand(first: np.ndarray, count: np.ndarray, modulo: int | None) -> np.ndarray:

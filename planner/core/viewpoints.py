@@ -67,6 +67,8 @@ def plan_observation_viewpoints(
     traversable: np.ndarray,
     params: Params,
     rng: np.random.Generator,
+    *,
+    tables_from: CoverageModel | None = None,
 ) -> ViewpointPlan:
     """Generate observation viewpoints V_o for the unobserved informative cells of ``grid``.
 
@@ -77,9 +79,11 @@ def plan_observation_viewpoints(
             is (``reachable_mask``); viewpoints are chosen only there.
         params: thresholds (informative_distance_m, coverage_threshold, camera limits, GHEC settings).
         rng: the mission's generator (GHEC's auxiliary sampling).
+        tables_from: a coverage model of an earlier map whose per-offset tables the new model may
+            share (:class:`CoverageModel`); only speed depends on it.
     """
     region = informative_region(grid, params.informative_distance_m, observed)
-    model = CoverageModel(grid, region, SensorModel.from_params(params))
+    model = CoverageModel(grid, region, SensorModel.from_params(params), tables_from=tables_from)
     candidates = observation_candidates(
         grid,
         region.mask,
