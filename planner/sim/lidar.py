@@ -12,6 +12,13 @@ the distance at which it enters that cell (the cell's face is the wall's surface
 world). A beam that reaches ``max_range_m`` or leaves the grid first returns nothing: ``hit`` False
 and range ``max_range_m``, as a real scanner reports "no return". Noise is not simulated.
 
+Speed: most of a beam's cells lie in open space. With the ground truth's :func:`clearance_cells`
+(computed once per ground truth; the simulator does), each beam is first marched along its open
+stretch, by the distance each cell is known to be from every occupied cell and from the grid's edge
+(sphere tracing on the grid), and its traversal starts just before the stretch ends. The traversal
+from there lists the same cells as one from the robot, so the scan is the same (tested against a
+single traversal on random maps and on a bundled world); it costs about a third less.
+
 Beams: ``B = round(2 pi / angular_resolution_rad)`` beams evenly spaced over the full turn (so the
 actual spacing is ``2 pi / B``), the first along the robot's heading, counter-clockwise.
 """
@@ -22,8 +29,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
-from planner.grid import Cell, OccupancyGrid
+from planner.grid import Cell, GridSpec, OccupancyGrid
 from planner.mapping.raycast import entry_distance_m, traverse_grid
 from planner.params import Params
 from planner.sim.world import Pose2D
@@ -63,11 +71,40 @@ def beam_count(angular_resolution_rad: float) -> int:
     return max(1, round(2.0 * math.pi / angular_resolution_rad))
 
 
+def clearance_cells(ground_truth: OccupancyGrid) -> np.ndarray:
+    """How far a beam may go from each cell before it can meet an OCCUPIED cell or the grid's edge.
+
+    For a point anywhere in cell A and a point in an occupied cell B (closed squares), the distance
+    is at least the distance between their centres minus sqrt(2) (each point lies within sqrt(2)/2
+    of its centre), and the grid's edge is at least as far as the whole cells between A and it. So
+    no segment from a point of A shorter than this bound touches an occupied cell or leaves the grid.
+
+    Returns:
+        (rows + 2, cols + 2) float64, cells (multiply by ``resolution_m`` for metres), >= 0: cell
+        (r, c) of the grid at [r + 1, c + 1], in a ring of zeros (off the grid); 0 also on and next
+        to occupied cells and on the grid's outer cells.
+    """
+    rows, cols = ground_truth.spec.shape
+    occupied = ground_truth.cells == Cell.OCCUPIED
+    r = np.arange(rows, dtype=np.float64)[:, None]
+    c = np.arange(cols, dtype=np.float64)[None, :]
+    bound = np.minimum(np.minimum(r, rows - 1 - r), np.minimum(c, cols - 1 - c))
+    if occupied.any():
+        # 1.5 instead of sqrt(2): a margin for the rounding of the points a beam is marched to.
+        centres = ndimage.distance_transform_edt(~occupied) - 1.5
+        bound = np.maximum(np.minimum(centres, bound), 0.0)
+    padded = np.zeros((rows + 2, cols + 2))
+    padded[1:-1, 1:-1] = bound
+    padded.flags.writeable = False
+    return padded
+
+
 def scan(
     ground_truth: OccupancyGrid,
     pose: Pose2D,
     max_range_m: float,
     angular_resolution_rad: float,
+    clearance: np.ndarray | None = None,
 ) -> LidarScan:
     """Cast one 360 degree scan from ``pose`` through the ground truth.
 
@@ -76,6 +113,8 @@ def scan(
         pose: the robot's true pose (world frame); it must lie inside the grid.
         max_range_m: positive maximum range, metres.
         angular_resolution_rad: requested angle between beams (see the module docstring).
+        clearance: :func:`clearance_cells` of ``ground_truth``, to skip the open stretch of each
+            beam (the same scan, faster; compute it once per ground truth).
     Returns:
         The scan; see :class:`LidarScan`.
     """
@@ -96,17 +135,38 @@ def scan(
     dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
     ranges = np.full(n_beams, float(max_range_m))
     hit = np.zeros(n_beams, dtype=bool)
-    # Most beams indoors stop within a few metres, so cast in growing pieces and carry on only with
-    # the beams that are still flying. Each piece restarts 1.5 cells before the previous one ended so
-    # the pieces' cells overlap: no gap can open between two pieces at a cell corner.
+    if clearance is not None and clearance.shape != (spec.rows + 2, spec.cols + 2):
+        raise ValueError(
+            f"clearance must be {(spec.rows + 2, spec.cols + 2)} (clearance_cells), got {clearance.shape}"
+        )
+    # Beams are cast in rounds, each over a stretch of growing length, carrying on only with the
+    # beams still flying. A round restarts 1.5 cells before the previous one ended so the rounds'
+    # cells overlap: no gap can open between two of them at a cell corner. With ``clearance`` a
+    # round first skips the open stretch ahead of each beam (see _open_stretch_m).
+    res = spec.resolution_m
+    max_m = float(max_range_m)
     pending = np.arange(n_beams)
+    checked_m = np.zeros(n_beams)
     cells_flat = ground_truth.cells.reshape(-1)
-    piece_start_m = 0.0
-    overlap_m = 1.5 * spec.resolution_m
-    for piece_end_m in _piece_ends_m(float(max_range_m), spec.resolution_m):
+    overlap_m = 1.5 * res
+    stretch_m = max(1.0, 20 * res) if clearance is not None else max(2.0, 40 * res)
+    first_round = True
+    while pending.size:
+        starts = np.maximum(checked_m[pending] - overlap_m, 0.0)
+        if clearance is not None:
+            if first_round:
+                # A beam open up to past its range has nothing to hit.
+                starts = _skip_open_m(spec, clearance, origin, dirs[pending], starts)
+                open_all_way = starts >= max_m
+                pending, starts = pending[~open_all_way], starts[~open_all_way]
+            else:
+                # The few beams past the first stretch (some 5 %: past a corner, or far): one
+                # round to the maximum range costs less than more rounds.
+                stretch_m = max_m
+        first_round = False
+        ends = np.minimum(starts + stretch_m, max_m)
         d = dirs[pending]
-        starts = np.full(pending.size, max(0.0, piece_start_m - overlap_m))
-        trav = traverse_grid(spec, origin, d, np.full(pending.size, piece_end_m), starts)
+        trav = traverse_grid(spec, origin, d, ends, starts)
         occupied = cells_flat[trav.cells] == Cell.OCCUPIED
         hit_cells = np.flatnonzero(occupied)
         beam_of_hit = np.searchsorted(trav.offsets, hit_cells, side="right") - 1
@@ -117,27 +177,67 @@ def scan(
         rows, cols = np.divmod(trav.cells[hit_cells], spec.cols)
         ranges[beams] = entry_distance_m(spec, origin, d[local], rows, cols)
         hit[beams] = True
-        # Still flying: no hit in this piece and not yet out of the grid.
-        still = trav.end_inside.copy()
+        # Still flying: no hit yet, not out of the grid, not at the maximum range.
+        still = trav.end_inside & (ends < max_m)
         still[local] = False
+        checked_m[pending] = ends
         pending = pending[still]
-        piece_start_m = piece_end_m
-        if pending.size == 0:
-            break
+        stretch_m *= 2.0
     for array in (origin, angles, ranges, hit):
         array.flags.writeable = False
     return LidarScan(origin, angles, ranges, hit, float(max_range_m))
 
 
-def _piece_ends_m(max_range_m: float, resolution_m: float) -> list[float]:
-    """Ends of the pieces a scan is cast in: 2 m (at least 40 cells), doubling up to the range."""
-    ends = []
-    end = max(2.0, 40 * resolution_m)
-    while end < max_range_m:
-        ends.append(end)
-        end *= 2.0
-    ends.append(max_range_m)
-    return ends
+#: Most steps of the march along the open stretch of a beam (the steps shrink near a wall).
+_MARCH_STEPS = 16
+
+
+def _skip_open_m(
+    spec: GridSpec,
+    clearance: np.ndarray,
+    origin_xy_m: np.ndarray,
+    directions_xy: np.ndarray,
+    starts_m: np.ndarray,
+) -> np.ndarray:
+    """Where each beam's traversal may start instead of ``starts_m``, with the same first hit.
+
+    From its start each beam is marched on by the clearance of the cell it is in (a disc no
+    occupied cell touches, inside the grid) until the steps fall under a cell, so the stretch
+    [start, t) touches no occupied cell. The traversal may then start at t - 1 cell: the cells it
+    lists from there are the full traversal's (the row and column crossings are computed from the
+    origin, not the start), except possibly, through rounding, a cell next to the new start, which
+    lies on the open stretch. A start moves only if that leaves half a cell of the stretch before it.
+
+    Args:
+        spec: the grid; clearance: (rows + 2, cols + 2) :func:`clearance_cells`, cells.
+        origin_xy_m: (2,) scan origin; directions_xy: (B, 2) unit beam directions, world frame.
+        starts_m: (B,) where each beam's traversal would start, metres; each start point lies in
+            the grid.
+    Returns:
+        (B,) float64 metres, each ``>= starts_m``.
+    """
+    cols = spec.cols
+    # Every point the march visits lies in the closed grid (up to rounding), so its cell index in
+    # the clearance's zero ring is always valid.
+    flat = clearance.reshape(-1)
+    res = spec.resolution_m
+    u0 = (origin_xy_m[0] - spec.origin_x_m) / res + 1.0
+    v0 = (origin_xy_m[1] - spec.origin_y_m) / res + 1.0
+    start = starts_m / res
+    t = start.copy()
+    uv0 = np.array([[u0], [v0]])
+    dirs = np.ascontiguousarray(directions_xy.T)  # (2, B)
+    for _ in range(_MARCH_STEPS):
+        uv = np.floor(dirs * t + uv0).astype(np.int64)
+        step = flat[uv[1] * (cols + 2) + uv[0]]
+        # A step under a cell is not worth it (the beam is near a wall): the beam stops there for
+        # good, since its cell, hence its step, stays the same.
+        step[step < 1.0] = 0.0
+        if not step.any():
+            break
+        t += step
+    moved = t - 1.0
+    return np.where(moved >= start + 0.5, moved, start) * res
 
 
 @dataclass(frozen=True)
@@ -161,6 +261,8 @@ class Lidar:
     def beam_count(self) -> int:
         return beam_count(self.angular_resolution_rad)
 
-    def scan(self, ground_truth: OccupancyGrid, pose: Pose2D) -> LidarScan:
+    def scan(
+        self, ground_truth: OccupancyGrid, pose: Pose2D, clearance: np.ndarray | None = None
+    ) -> LidarScan:
         """One scan from ``pose``; see :func:`scan`."""
-        return scan(ground_truth, pose, self.max_range_m, self.angular_resolution_rad)
+        return scan(ground_truth, pose, self.max_range_m, self.angular_resolution_rad, clearance)

@@ -23,7 +23,7 @@ import numpy as np
 from planner.params import Params
 from planner.sim.camera import DepthCapture, RgbdCamera
 from planner.sim.ground_truth import ground_truth_grid
-from planner.sim.lidar import Lidar, LidarScan
+from planner.sim.lidar import Lidar, LidarScan, clearance_cells
 from planner.sim.loaders import resolve_start
 from planner.sim.robot import SimRobot
 from planner.sim.scene import WorldScene, build_scene
@@ -124,6 +124,8 @@ class Simulator:
         else:
             self.camera = RgbdCamera.from_params(self.scene.mesh, params)
         self.lidar = Lidar.from_params(params)
+        # Where the ground truth leaves beams open (the scans skip those stretches: same scans).
+        self._clearance = clearance_cells(self.ground_truth)
         pose = resolve_start(world, self.ground_truth, params.robot_radius_m, start)
         self.robot = SimRobot.from_params(params, pose)
         self.body = RobotBody(self)
@@ -137,7 +139,7 @@ class Simulator:
 
     def scan(self) -> LidarScan:
         t0 = time.perf_counter()
-        scan = self.lidar.scan(self.ground_truth, self.robot.pose)
+        scan = self.lidar.scan(self.ground_truth, self.robot.pose, self._clearance)
         self.sensor_wall_s["lidar"] += time.perf_counter() - t0
         return scan
 

@@ -14,7 +14,7 @@ from planner.grid import Cell, GridSpec, OccupancyGrid
 from planner.mapping.occupancy import LogOddsMap
 from planner.mapping.raycast import entry_distance_m, traverse_grid
 from planner.params import Params
-from planner.sim.lidar import Lidar, beam_count, scan
+from planner.sim.lidar import Lidar, beam_count, clearance_cells, scan
 from planner.sim.world import Pose2D
 
 ROOM = """
@@ -143,12 +143,14 @@ def test_no_beam_passes_a_one_cell_diagonal_wall(pose):
     max_range_m=st.floats(0.3, 6.0),
 )
 def test_piecewise_scan_equals_one_full_traversal(seed, x, y, theta, max_range_m):
-    # The scan casts in growing pieces; the answer must equal the first occupied cell of one
-    # traversal over the whole range.
+    # The scan casts in growing pieces, with the clearance skipping each beam's open stretch first;
+    # either way the answer must equal the first occupied cell of one traversal over the whole range.
     rng = np.random.default_rng(seed)
-    cells = (rng.random((30, 40)) < 0.02).astype(np.uint8)
+    cells = (rng.random((30, 40)) < rng.choice([0.0, 0.002, 0.02])).astype(np.uint8)
     gt = OccupancyGrid(GridSpec(0.05, 0.0, 0.0, 30, 40), cells)
     s = scan(gt, Pose2D(x, y, theta), max_range_m, math.radians(3.0))
+    skipped = scan(gt, Pose2D(x, y, theta), max_range_m, math.radians(3.0), clearance_cells(gt))
+    assert np.array_equal(s.ranges_m, skipped.ranges_m) and np.array_equal(s.hit, skipped.hit)
     dirs = s.directions_xy()
     trav = traverse_grid(gt.spec, s.origin_xy_m, dirs, np.full(dirs.shape[0], max_range_m))
     for b in range(dirs.shape[0]):
@@ -162,3 +164,40 @@ def test_piecewise_scan_equals_one_full_traversal(seed, x, y, theta, max_range_m
             assert s.hit[b] and s.ranges_m[b] == expected
         else:
             assert not s.hit[b] and s.ranges_m[b] == max_range_m
+
+
+def test_clearance_bounds_the_distance_to_every_occupied_cell_and_the_edge():
+    rng = np.random.default_rng(3)
+    cells = (rng.random((25, 35)) < 0.03).astype(np.uint8)
+    gt = OccupancyGrid(GridSpec(0.05, 0.0, 0.0, 25, 35), cells)
+    clear = clearance_cells(gt)
+    assert clear.shape == (27, 37) and not clear.flags.writeable
+    assert np.all(clear[0] == 0) and np.all(clear[-1] == 0) and np.all(clear[:, 0] == 0)
+    # From any point of a cell, a disc of that radius (cells) meets no occupied square and stays
+    # inside the grid: check the cell's corners against every occupied square.
+    occ_r, occ_c = np.nonzero(cells == Cell.OCCUPIED)
+    for r in range(25):
+        for c in range(35):
+            bound = clear[r + 1, c + 1]
+            assert bound <= min(r, c, 24 - r, 34 - c)
+            for pr, pc in ((r, c), (r + 1, c), (r, c + 1), (r + 1, c + 1)):
+                gap_r = np.maximum(np.maximum(occ_r - pr, pr - occ_r - 1), 0)
+                gap_c = np.maximum(np.maximum(occ_c - pc, pc - occ_c - 1), 0)
+                assert np.all(np.hypot(gap_r, gap_c) >= bound)
+
+
+def test_skipping_open_stretches_changes_no_scan_on_a_bundled_world():
+    from planner.sim.ground_truth import ground_truth_grid
+    from planner.sim.loaders import load_world
+
+    params = Params()
+    gt = ground_truth_grid(load_world("env_b"), params.grid_resolution_m, params.lidar_height_m)
+    clear = clearance_cells(gt)
+    free = np.argwhere(gt.cells == Cell.FREE)
+    rng = np.random.default_rng(7)
+    for i in rng.choice(len(free), 40, replace=False):
+        x, y = gt.spec.cell_to_world(free[i]) + rng.uniform(-0.025, 0.025, 2)
+        pose = Pose2D(float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+        a = scan(gt, pose, 10.0, math.radians(0.5))
+        b = scan(gt, pose, 10.0, math.radians(0.5), clear)
+        assert np.array_equal(a.ranges_m, b.ranges_m) and np.array_equal(a.hit, b.hit)
