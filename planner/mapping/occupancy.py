@@ -140,13 +140,17 @@ class LogOddsMap:
         # Fancy-index updates apply once per distinct cell however often it repeats, which is the
         # "once per scan" rule. Hits are written last from the values before the misses, so a cell
         # that is both some beam's end and another beam's crossing counts as a hit only.
+        # The crossed cells repeat a lot (every beam crosses the cells round the robot): they are
+        # marked on a grid first and updated once each.
         logodds = self._logodds.reshape(-1)
         touched = self._touched.reshape(-1)
-        crossed = trav.cells[keep]
+        marked = np.zeros(logodds.size, dtype=bool)
+        marked[trav.cells[keep]] = True
+        crossed = np.flatnonzero(marked)
         before_hit = logodds[end_cells]
         logodds[crossed] = np.maximum(logodds[crossed] - self.miss, -self.clamp)
         logodds[end_cells] = np.minimum(before_hit + self.hit, self.clamp)
-        touched[crossed] = True
+        touched |= marked
         touched[end_cells] = True
         self.scans_integrated += 1
 
