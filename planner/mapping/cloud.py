@@ -20,7 +20,7 @@ rounds with no Python loop over points and no sort, so its cost is linear in its
 size only matters through the memory caches (``planner.bench.camera`` measures one image added to an
 empty cloud and to a 3-million-voxel one: about 1.4 times slower). Before hashing, runs of equal consecutive keys (neighbouring pixels of an image row in
 one voxel) are collapsed in one linear pass, and with ``row_stride`` also keys equal to the key one
-image row earlier.
+image row earlier (or one row earlier and one to either side).
 """
 
 from __future__ import annotations
@@ -91,20 +91,23 @@ class VoxelCloud:
         points = np.asarray(points_xyz_m)
         if points.ndim != 2 or points.shape[1] != 3:
             raise ValueError(f"points_xyz_m must be (N, 3), got shape {points.shape}")
-        keys = np.zeros(points.shape[0], dtype=np.int64)
-        for axis, shift in ((0, 2 * _BITS), (1, _BITS), (2, 0)):
-            q = np.floor(points[:, axis].astype(np.float64) / self.voxel_size_m)
-            # Written so that NaN fails too (every comparison with NaN is False).
-            if q.size and not (q.min() >= -_BIAS and q.max() < _BIAS):
-                raise ValueError(
-                    f"points must be finite and within +-{_BIAS * self.voxel_size_m:.0f} m of the origin "
-                    f"to be voxelised (axis {axis} spans {points[:, axis].min()} to {points[:, axis].max()} m)"
-                )
-            qi = q.astype(np.int64)
-            qi += _BIAS
-            if shift:
-                qi <<= shift
-            keys |= qi
+        q = points.astype(np.float64)
+        q /= self.voxel_size_m
+        np.floor(q, out=q)
+        # Written so that NaN fails too (every comparison with NaN is False).
+        if q.size and not (q.min() >= -_BIAS and q.max() < _BIAS):
+            axis = next(
+                a for a in range(3) if not (-_BIAS <= q[:, a].min() and q[:, a].max() < _BIAS)
+            )
+            raise ValueError(
+                f"points must be finite and within +-{_BIAS * self.voxel_size_m:.0f} m of the origin "
+                f"to be voxelised (axis {axis} spans {points[:, axis].min()} to {points[:, axis].max()} m)"
+            )
+        qi = q.astype(np.int64)
+        qi += _BIAS
+        keys = qi[:, 0] << (2 * _BITS)
+        keys |= qi[:, 1] << _BITS
+        keys |= qi[:, 2]
         return keys
 
     def add(
@@ -116,9 +119,9 @@ class VoxelCloud:
             points_xyz_m: (N, 3) float world points, metres (finite).
             colors_rgb: (N, 3) uint8 their colours.
             row_stride: a speed hint for points that are an image's pixels in row-major order: the
-                image width. A point in the same voxel as the point ``row_stride`` places earlier
-                (usually the pixel above) is then dropped before hashing. It never changes the
-                result, only how fast it is found.
+                image width. A point in the same voxel as the point ``row_stride`` (or one less or
+                one more) places earlier (usually the pixel above, or diagonally above) is then
+                dropped before hashing. It never changes the result, only how fast it is found.
         Returns:
             Chunk number ``len(self.chunks) - 1``: (K, 3) float32 centres of the K new voxels and
             their (K, 3) uint8 colours (K may be 0), in the order of each voxel's first point.
@@ -144,8 +147,10 @@ class VoxelCloud:
             unseen = np.ones(keys.size, dtype=bool)
             np.not_equal(keys[1:], keys[:-1], out=unseen[1:])
             stride = int(row_stride) if row_stride is not None else 0
-            if 1 < stride < keys.size:
-                unseen[stride:] &= keys[stride:] != keys[:-stride]
+            # (The pixel above, and the two diagonally above: 12 % fewer keys than above only.)
+            for lag in (stride, stride - 1, stride + 1) if stride > 2 else ():
+                if 1 < lag < keys.size:
+                    unseen[lag:] &= keys[lag:] != keys[:-lag]
             first = np.flatnonzero(unseen)
             keys = keys[first]
         else:
