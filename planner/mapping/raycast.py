@@ -170,10 +170,10 @@ def traverse_grid(
 
     # Start cell: the one the ray is in just after its start; end cell: just before its end. This
     # matters only when a start or end lies exactly on a grid line.
-    col_s = np.clip(_cell_after(us, su), 0, cols_n - 1)
-    col_e = np.clip(_cell_before(ue, su), 0, cols_n - 1)
-    row_s = np.clip(_cell_after(vs, sv), 0, rows_n - 1)
-    row_e = np.clip(_cell_before(ve, sv), 0, rows_n - 1)
+    col_s = _clamp(_cell_after(us, su), cols_n - 1)
+    col_e = _clamp(_cell_before(ue, su), cols_n - 1)
+    row_s = _clamp(_cell_after(vs, sv), rows_n - 1)
+    row_e = _clamp(_cell_before(ve, sv), rows_n - 1)
     # Degenerate (zero-length or rounding-reversed) spans collapse onto the start cell.
     col_e = np.where((col_e - col_s) * su < 0, col_s, col_e)
     row_e = np.where((row_e - row_s) * sv < 0, row_s, row_e)
@@ -198,7 +198,8 @@ def traverse_grid(
     slope[~np.isfinite(slope)] = 0.0
     offset = v0 + (np.where(su < 0, 1.0, 0.0) - u0) * slope
     v_line = col * np.repeat(slope, n_cols) + np.repeat(offset, n_cols)
-    np.clip(v_line, -1.0, rows_n + 1.0, out=v_line)
+    np.maximum(v_line, -1.0, out=v_line)
+    np.minimum(v_line, rows_n + 1.0, out=v_line)
     row_in = np.floor(v_line).astype(np.int64)
     np.maximum(row_in, np.repeat(np.minimum(row_s, row_e), n_cols), out=row_in)
     np.minimum(row_in, np.repeat(np.maximum(row_s, row_e), n_cols), out=row_in)
@@ -213,7 +214,8 @@ def traverse_grid(
     run = np.abs(row_out - row_in) + 1
     cell_first = np.zeros(col.size + 1, dtype=np.int64)
     np.cumsum(run, out=cell_first[1:])
-    step = np.repeat(np.repeat(sv * cols_n, n_cols), run)
+    ray_cells = cell_first[ends + 1] - cell_first[starts]
+    step = np.repeat(sv * cols_n, ray_cells)
     step[cell_first[:-1]] = su_col
     flat_s = row_s * cols_n + col_s
     flat_e = row_e * cols_n + col_e
@@ -221,7 +223,7 @@ def traverse_grid(
     cells = np.cumsum(step, out=step)
 
     counts = np.zeros(n_rays, dtype=np.int64)
-    counts[ray_ids] = cell_first[ends + 1] - cell_first[starts]
+    counts[ray_ids] = ray_cells
     np.cumsum(counts, out=offsets[1:])
     return Traversal(cells, offsets, end_inside, cols_n)
 
@@ -253,6 +255,13 @@ def entry_distance_m(
             t_axis = np.where(d != 0, (near_line - p0) / d, -np.inf)
         np.maximum(t, t_axis, out=t)
     return t * spec.resolution_m
+
+
+def _clamp(i: np.ndarray, hi: int) -> np.ndarray:
+    """``i`` clamped to [0, hi] in place (np.clip without its wrapper's overhead)."""
+    np.maximum(i, 0, out=i)
+    np.minimum(i, hi, out=i)
+    return i
 
 
 def _cell_after(p: np.ndarray, s: np.ndarray) -> np.ndarray:
