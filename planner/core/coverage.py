@@ -68,8 +68,10 @@ from planner.params import Params
 
 #: Bearing bins of the angular z-buffer (a power of two). More bins tighten the bounds (fewer exact
 #: tests) but lengthen the per-blocker interval expansion; 1024-4096 measured alike on the 400 x 400
-#: benchmark map, 512 was 50 % slower. 2048 bins are 0.18 deg, half a cell at 8 m.
-ANGLE_BINS = 2048
+#: benchmark map, 512 was 50 % slower; on the 3128 queries of the env_a mission (partial maps,
+#: unobserved regions) 1024 took 6 % less than 2048 and 4096 5 % more. 1024 bins are 0.35 deg, one
+#: cell at 8 m.
+ANGLE_BINS = 1024
 
 #: Range and field-of-view limits that fall exactly on a cell centre (0.1 m * 19 cells vs 1.9 m, a
 #: 45 deg wedge edge through a diagonal) count as inside rather than being lost to rounding.
