@@ -5,8 +5,9 @@
   a fully explored robot map here; this is a benchmark input, not something a mission does).
 - ``mission_realtime_factor_env_a``: an integrated env_a mission with the full 640x480 camera,
   ``total_time_s / wall_time_s`` (the issue asks for at least 100). ``--quick`` runs env_b instead.
-- ``mission_stage_s_env_a``: where that wall time went, seconds: ``camera`` (the simulated RGB-D
-  images, Embree on the camera's threads), ``cloud`` (adding them to the voxel cloud), ``lidar`` (the
+- ``mission_stage_s_env_a``: where that wall time went, seconds: ``camera`` (waiting for the
+  simulated RGB-D images, cast by Embree on the camera's threads; an image is added to the cloud
+  while the next ones are cast), ``cloud`` (adding them to the voxel cloud), ``lidar`` (the
   simulated scans), ``mapping`` (log-odds integration, map classification, traversable mask and
   graph), ``frontiers``, ``viewpoints`` (informative region, candidates, GHEC, coverage checks),
   ``route`` (path lengths, tour, paths) and ``other`` (the rest: loop, snapshots, robot motion).
