@@ -427,7 +427,9 @@ class MissionPlanner:
                 < settle_m
             )
             skip = self.observed | near
-        plan = plan_observation_viewpoints(grid, skip, reachable, gen_params, self.rng)
+        plan = plan_observation_viewpoints(
+            grid, skip, reachable, gen_params, self.rng, tables_from=self._model
+        )
         self.compute_s["viewpoints"] += time.perf_counter() - t0
         self.plan = plan
         keep = [t for t in self.route if t.kind == "exploration"]
