@@ -312,6 +312,14 @@ class MissionPlanner:
                 robot_radius_m=p.robot_radius_m,
                 all_lengths=False,
             )
+            if not from_robot and choice.target_xy_m is None:
+                # Nothing to explore from the last observation viewpoint (its cell no longer
+                # traversable on the grown map, say): that says nothing about the frontiers the robot
+                # can reach, so ask again from the robot, with the memory as it was.
+                rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
+                from_robot = True
+                memory = self.memory
+                continue
             if (
                 not from_robot
                 or choice.cluster is None

@@ -619,3 +619,40 @@ def test_a_planned_viewpoint_the_rest_of_the_route_makes_redundant_is_not_visite
     finally:
         planner.route, planner.observed = saved_route, saved_observed
         planner._model_key = None  # the cached coverage model was built for the edited marks
+
+
+def test_with_routes_ending_at_ve_the_exploration_target_is_chosen_from_the_last_observation(
+    tiny_world, fast_params
+):
+    """route_exploration_last: V_e is the frontier closest to where the observations end, so it does
+    not jump as the robot moves; when nothing can be explored from there, it is chosen from the robot.
+
+    After the first scan of the tiny world the robot (room 1) has two frontiers: one in room 1 and one
+    in room 2, seen through the doorway.
+    """
+    from planner.mission.mission_planner import Target
+
+    session = Session()
+    session.reset(tiny_world, fast_params.with_updates({"route_exploration_last": True}), 0)
+    planner, body = session._planner, session._sim.body
+    grid, traversable, graph = planner._maps()
+
+    def chosen_ve(route):
+        planner.route = list(route)
+        planner.memory = type(planner.memory)()
+        planner._choose_exploration(grid, graph, body)
+        ve = [t for t in planner.route if t.kind == "exploration"]
+        assert len(ve) == 1 and not planner.exploration_done
+        return np.asarray(ve[0].xy_m)
+
+    from_robot = chosen_ve([])
+    assert from_robot[0] < 3.0, "from the robot in room 1 the closest frontier is in room 1"
+    room2 = next(
+        tuple(map(float, grid.spec.cell_to_world(rc)))
+        for rc in np.argwhere(traversable)
+        if grid.spec.cell_to_world(rc)[0] > 3.6
+    )
+    from_last = chosen_ve([Target("observation", (1.0, 1.0)), Target("observation", room2)])
+    assert from_last[0] > 3.0, "from the last observation viewpoint, in room 2, it is room 2's"
+    # A last viewpoint nowhere near traversable space: fall back to the robot.
+    assert np.array_equal(chosen_ve([Target("observation", (-50.0, -50.0))]), from_robot)
