@@ -66,7 +66,7 @@ def run(quick: bool) -> dict:
     truth = ground_truth_grid(world, params.grid_resolution_m, params.lidar_height_m)
     poses = bench_poses(clearance_m(truth), truth.spec.cell_to_world, 1 if quick else 3)
     camera = RgbdCamera.from_params(scene.mesh, params)
-    single = _single_thread(scene.mesh, params)
+    single = RgbdCamera.from_params(scene.mesh, params, threads=1)
     pans = [
         2.0 * math.pi * k / params.camera_pan_positions for k in range(params.camera_pan_positions)
     ]
@@ -139,22 +139,6 @@ def run(quick: bool) -> dict:
         "cloud_large_voxels": int(large_voxels),
         "cloud_add_large_over_empty": round(large_ms / empty_ms, 3),
     }
-
-
-def _single_thread(mesh, params: Params) -> RgbdCamera:
-    """The camera of ``params`` casting on the caller's thread only."""
-    return RgbdCamera(
-        mesh,
-        width_px=params.camera_width_px,
-        height_px=params.camera_height_px,
-        hfov_rad=math.radians(params.camera_hfov_deg),
-        vfov_rad=math.radians(params.camera_vfov_deg),
-        min_range_m=params.depth_min_range_m,
-        max_range_m=params.depth_max_range_m,
-        mount_height_m=params.camera_mount_height_m,
-        tilt_rad=math.radians(params.camera_tilt_deg),
-        threads=1,
-    )
 
 
 def _cloud_scaling(capture, voxel_size_m: float, filler_voxels: int) -> tuple[float, float, int]:

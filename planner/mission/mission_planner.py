@@ -289,7 +289,8 @@ class MissionPlanner:
     def _choose_exploration(self, grid: OccupancyGrid, graph: GridGraph, body) -> None:
         p = self.params
         t0 = time.perf_counter()
-        rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
+        robot_rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
+        rc = robot_rc
         from_robot = True
         observations = [t for t in self.route if t.kind == "observation"]
         if p.route_exploration_last and observations:
@@ -316,9 +317,7 @@ class MissionPlanner:
                 # Nothing to explore from the last observation viewpoint (its cell no longer
                 # traversable on the grown map, say): that says nothing about the frontiers the robot
                 # can reach, so ask again from the robot, with the memory as it was.
-                rc = self.spec.world_to_cell(np.array([body.pose.x_m, body.pose.y_m]))
-                from_robot = True
-                memory = self.memory
+                rc, from_robot, memory = robot_rc, True, self.memory
                 continue
             if (
                 not from_robot
@@ -401,9 +400,7 @@ class MissionPlanner:
         )
         # th_c is a share of the whole informative region of the current map (II-C-1); cells already
         # observed count, so a generation only has to cover what is still missing of that share.
-        mask = self.informative_mask(grid)
-        n_all = int(np.count_nonzero(mask))
-        n_observed = int(np.count_nonzero(mask & self.observed))
+        n_all, n_observed = self._informative_counts(grid)
         needed = (self.params.coverage_threshold * n_all - n_observed) / max(n_all - n_observed, 1)
         self.generations += 1
         self.free_at_generation_m2 = state.known_free_m2
@@ -543,11 +540,8 @@ class MissionPlanner:
             gain = model.covered(np.array(target.xy_m))
             if len(gain) < self.params.observation_min_new_cells:
                 return False
-            mask = self.informative_mask(grid)
-            n_all = int(np.count_nonzero(mask))
-            needed = self.params.coverage_threshold * n_all - int(
-                np.count_nonzero(mask & self.observed)
-            )
+            n_all, n_observed = self._informative_counts(grid)
+            needed = self.params.coverage_threshold * n_all - n_observed
             others = [t.xy_m for t in self.route[1:] if t.kind == "observation"]
             if not others:
                 return True
@@ -657,10 +651,14 @@ class MissionPlanner:
         assert self._region_mask is not None
         return self._region_mask
 
-    def informative_coverage(self, grid: OccupancyGrid) -> float:
+    def _informative_counts(self, grid: OccupancyGrid) -> tuple[int, int]:
+        """(informative cells of the current map, how many of them are observed)."""
         mask = self.informative_mask(grid)
-        total = int(np.count_nonzero(mask))
-        return float(np.count_nonzero(mask & self.observed) / total) if total else 0.0
+        return int(np.count_nonzero(mask)), int(np.count_nonzero(mask & self.observed))
+
+    def informative_coverage(self, grid: OccupancyGrid) -> float:
+        total, observed = self._informative_counts(grid)
+        return observed / total if total else 0.0
 
     def _record(self, body) -> None:
         grid, _, _ = self._maps()

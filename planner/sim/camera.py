@@ -219,8 +219,11 @@ class RgbdCamera:
         self._face_rgb[:n_faces] = np.asarray(mesh.visual.face_colors)[:, :3]
 
     @classmethod
-    def from_params(cls, mesh: trimesh.Trimesh, params: Params) -> RgbdCamera:
-        """The camera of ``params`` (``camera_*`` and ``depth_*`` fields)."""
+    def from_params(
+        cls, mesh: trimesh.Trimesh, params: Params, threads: int | None = None
+    ) -> RgbdCamera:
+        """The camera of ``params`` (``camera_*`` and ``depth_*`` fields); ``threads`` as in the
+        constructor."""
         return cls(
             mesh,
             width_px=params.camera_width_px,
@@ -231,6 +234,7 @@ class RgbdCamera:
             max_range_m=params.depth_max_range_m,
             mount_height_m=params.camera_mount_height_m,
             tilt_rad=math.radians(params.camera_tilt_deg),
+            threads=threads,
         )
 
     @property
