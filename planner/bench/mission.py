@@ -5,14 +5,17 @@
   a fully explored robot map here; this is a benchmark input, not something a mission does).
 - ``mission_realtime_factor_env_a``: an integrated env_a mission with the full 640x480 camera,
   ``total_time_s / wall_time_s`` (the issue asks for at least 100). ``--quick`` runs env_b instead.
-- ``mission_stage_s_env_a``: where that wall time went, seconds: ``camera`` (waiting for the
-  simulated RGB-D images, cast by Embree on the camera's threads; an image is added to the cloud
-  while the next ones are cast), ``cloud`` (adding them to the voxel cloud), ``lidar`` (the
-  simulated scans), ``mapping`` (log-odds integration, map classification, traversable mask and
+- ``mission_stage_s_env_a``: where that wall time went on the planner's thread, seconds: ``lidar``
+  (the simulated scans), ``mapping`` (log-odds integration, map classification, traversable mask and
   graph), ``frontiers``, ``viewpoints`` (informative region, candidates, GHEC, coverage checks),
-  ``route`` (path lengths, tour, paths) and ``other`` (the rest: loop, snapshots, robot motion).
-  ``mission_share_*_env_a`` gives the three groups as shares of the wall time: camera (+ cloud),
-  lidar + mapping, planning (frontiers + viewpoints + route).
+  ``route`` (path lengths, tour, paths), ``observations`` (queuing each observation's images, and at
+  the end waiting for the cloud to be complete) and ``other`` (the rest: loop, snapshots, robot
+  motion). They add up to the wall time.
+- ``mission_background_s_env_a``: the cloud integrator's thread, which overlaps the above
+  (:mod:`planner.mapping.cloud_integrator`): ``camera`` (waiting for the simulated RGB-D images,
+  cast by Embree on the camera's threads) and ``cloud`` (adding them to the voxel cloud).
+- ``mission_share_*_env_a``: camera + cloud (background), lidar + mapping, planning (frontiers +
+  viewpoints + route), each over the wall time.
 """
 
 from __future__ import annotations
@@ -67,16 +70,22 @@ def run(quick: bool) -> dict:
     # The simulator's own sensor time (not part of the planner's compute times); the bench reads
     # the session's simulator, which the planner never sees.
     sensors = session._sim.sensor_wall_s
+    # On the planner's thread; they add up to the wall time.
     stages = {
-        "camera": sensors["camera"],
-        "cloud": compute.get("camera", 0.0) - sensors["camera"],
         "lidar": sensors["lidar"],
         "mapping": compute.get("mapping", 0.0),
         "frontiers": compute.get("frontiers", 0.0),
         "viewpoints": compute.get("viewpoints", 0.0),
         "route": compute.get("route", 0.0),
+        "observations": compute.get("camera", 0.0),
     }
     stages["other"] = wall - sum(stages.values())
+    # On the cloud integrator's thread, overlapping the above: waiting for the camera's images
+    # (cast on its own threads) and adding them to the voxel cloud.
+    background = {
+        "camera": sensors["camera"],
+        "cloud": compute.get("cloud", 0.0) - sensors["camera"],
+    }
     suffix = world_name
     return {
         "replan_s_env_a": round(replan_s, 4),
@@ -86,7 +95,8 @@ def run(quick: bool) -> dict:
         f"mission_total_time_s_{suffix}": round(snap.metrics.t_s, 1),
         f"mission_status_{suffix}": snap.status,
         f"mission_stage_s_{suffix}": {k: round(v, 2) for k, v in stages.items()},
-        f"mission_share_camera_{suffix}": round((stages["camera"] + stages["cloud"]) / wall, 3),
+        f"mission_background_s_{suffix}": {k: round(v, 2) for k, v in background.items()},
+        f"mission_share_camera_{suffix}": round((background["camera"] + background["cloud"]) / wall, 3),
         f"mission_share_lidar_map_{suffix}": round((stages["lidar"] + stages["mapping"]) / wall, 3),
         f"mission_share_planning_{suffix}": round(
             (stages["frontiers"] + stages["viewpoints"] + stages["route"]) / wall, 3

@@ -33,10 +33,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _progress(snap: Snapshot) -> None:
     m = snap.metrics
+    # Reading m.cloud_points would wait for the background integrator; the line does not.
+    cloud = m.cloud_points if snap.cloud.ready else "(adding)"
     print(
         f"[{snap.step:4d}] t={m.t_s:7.1f}s  {snap.event:14s} dist={m.travelled_distance_m:6.1f}m "
         f"free={m.explored_free_area_m2:6.1f}m2 cov={m.informative_coverage:5.3f} "
-        f"views={m.observation_viewpoints_visited:2d} cloud={m.cloud_points}",
+        f"views={m.observation_viewpoints_visited:2d} cloud={cloud}",
         file=sys.stderr,
         flush=True,
     )

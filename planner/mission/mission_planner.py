@@ -16,7 +16,8 @@ One :meth:`MissionPlanner.advance` runs the loop of Sec. III until the next plan
    moved more than th_t; otherwise V_e is updated in place;
 5. drive to the route's first target, scanning every ``lidar_scan_spacing_m``; while heading for V_e,
    stop every ``exploration_recheck_distance_m`` to re-choose V_e; at an observation viewpoint take
-   ``camera_pan_positions`` RGB-D images, add them to the cloud and mark what they covered.
+   ``camera_pan_positions`` RGB-D images, add them to the cloud (on a worker thread, see
+   :mod:`planner.mapping.cloud_integrator`) and mark what they covered.
 
 Events: "replan" (viewpoints generated or route re-planned), "explore" (V_e re-chosen on the way),
 "target_reached" (V_e reached), "observation", "end".
@@ -45,6 +46,7 @@ from planner.core.traversability import reachable_mask, snap_to_traversable, tra
 from planner.core.viewpoints import ViewpointPlan, plan_observation_viewpoints
 from planner.grid import GridSpec, OccupancyGrid
 from planner.mapping.cloud import VoxelCloud
+from planner.mapping.cloud_integrator import CloudIntegrator
 from planner.mapping.occupancy import LogOddsMap
 from planner.mission.snapshot import (
     EMPTY_XY,
@@ -93,7 +95,10 @@ class MissionPlanner:
         self.strategy = strategy
         self.rng = rng
         self.map = LogOddsMap.from_params(spec, params)
-        self.cloud = VoxelCloud(params.cloud_voxel_size_m)
+        # The 3D map, built on a worker thread from each observation's images (the planner never
+        # reads it: what an observation covered comes from the coverage model).
+        self.cloud_integrator = CloudIntegrator(VoxelCloud(params.cloud_voxel_size_m))
+        self._cloud_view = self.cloud_integrator.view()
         self.observed = np.zeros(spec.shape, dtype=bool)
         self.route: list[Target] = []
         self.visited: list[tuple[float, float]] = []
@@ -615,9 +620,7 @@ class MissionPlanner:
 
     def _observe(self, body, target: Target) -> None:
         t0 = time.perf_counter()
-        captures = body.capture()
-        for cap in captures:
-            self.cloud.add(cap.points_xyz_m, cap.colors_rgb, row_stride=cap.image_width_px)
+        self._cloud_view = self.cloud_integrator.submit(body.capture())
         self.compute_s["camera"] += time.perf_counter() - t0
         grid, _, _ = self._maps()
         covered = self._unobserved_coverage_model(grid).covered(
@@ -630,13 +633,17 @@ class MissionPlanner:
         )
         self.note(
             "observe",
-            f"observation {len(self.visited)} at ({body.pose.x_m:.2f}, {body.pose.y_m:.2f}): {len(covered)} new informative cells, cloud {len(self.cloud)} points",
+            f"observation {len(self.visited)} at ({body.pose.x_m:.2f}, {body.pose.y_m:.2f}): {len(covered)} new informative cells, {self.params.camera_pan_positions} images",
             body.t_s,
         )
 
     def _end(self, status: str, reason: str, body) -> str:
         self.status = status
         self.status_reason = reason
+        # The mission ends with its 3D map complete (and any error of the integrator raised here).
+        t0 = time.perf_counter()
+        self.cloud_integrator.flush()
+        self.compute_s["camera"] += time.perf_counter() - t0
         self.route = []
         self.path_xy_m = EMPTY_XY
         self.note("end", f"{status}: {reason}", body.t_s)
@@ -733,7 +740,7 @@ class MissionPlanner:
             observation_viewpoints_visited=len(self.visited),
             explored_free_area_m2=grid.free_area_m2(),
             informative_coverage=self.informative_coverage(grid),
-            cloud_points=len(self.cloud),
+            cloud=self._cloud_view,
             replans=self.replans,
             wall_time_s=wall_time_s,
         )
@@ -750,11 +757,11 @@ class MissionPlanner:
             grid=OccupancyGrid(self.spec, frozen(grid.cells.copy())),
             layers=layers,
             metrics=metrics,
-            cloud_chunks=self.cloud.chunks,
+            cloud=self._cloud_view,
             history=tuple(self.history),
             timeline=tuple(self.timeline),
             params=self._pending_params or self.params,
-            compute_time_s=dict(self.compute_s),
+            compute_time_s={**self.compute_s, "cloud": self.cloud_integrator.busy_s},
         )
 
 

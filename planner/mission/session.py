@@ -69,6 +69,10 @@ class Session:
             start,
         )
         self._sim = sim
+        if self._planner is not None:
+            # The previous mission's images still queued are added (its snapshots stay readable),
+            # then its worker stops.
+            self._planner.cloud_integrator.close()
         self._planner = MissionPlanner(
             spec=sim.ground_truth.spec,
             params=params,
@@ -199,7 +203,8 @@ class Session:
         """((N, 3) float32 world-frame metres, (N, 3) uint8 colours) of the whole 3D cloud."""
         self._require()
         assert self._planner is not None
-        return self._planner.cloud.points(), self._planner.cloud.colors()
+        cloud = self._planner.cloud_integrator.cloud  # waits for the images still being added
+        return cloud.points(), cloud.colors()
 
     @property
     def wall_time_s(self) -> float:

@@ -11,13 +11,16 @@ grid-shaped layer is (rows, cols) on ``grid.spec`` (row grows with +y, see ``pla
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from planner.grid import OccupancyGrid
 from planner.params import Params
 from planner.sim.world import Pose2D
+
+if TYPE_CHECKING:
+    from planner.mapping.cloud_integrator import CloudView
 
 Status = Literal["running", "complete", "stuck", "timeout"]
 TargetKind = Literal["observation", "exploration"]
@@ -93,9 +96,15 @@ class Metrics:
     observation_viewpoints_visited: int
     explored_free_area_m2: float
     informative_coverage: float
-    cloud_points: int
+    cloud: CloudView = field(repr=False, compare=False)
     replans: int
     wall_time_s: float
+
+    @property
+    def cloud_points(self) -> int:
+        """Points in the 3D cloud after this step's observations (waits until the background
+        integrator has added them; see :mod:`planner.mapping.cloud_integrator`)."""
+        return self.cloud.points()
 
 
 @dataclass(frozen=True)
@@ -130,8 +139,11 @@ class Snapshot:
         pose: the robot's true pose (the sim's; localisation is not simulated).
         trail_xy_m: (T, 2) every pose the robot has been at, in order.
         grid: the robot's own classified occupancy grid.
-        cloud_chunks: every chunk of the 3D cloud so far, oldest first; a UI sends only the new ones.
-        compute_time_s: planner compute time so far, by stage name (wall clock).
+        cloud: the 3D cloud after this step's observations; :attr:`cloud_chunks` reads it.
+        compute_time_s: planner compute time so far, by stage name (wall clock). ``camera`` is the
+            planner's own time in observations (queuing the images; at the end, waiting for the
+            cloud); ``cloud`` is the background integrator's (waiting for images and adding them),
+            which overlaps the other stages.
     """
 
     world_name: str
@@ -146,11 +158,18 @@ class Snapshot:
     grid: OccupancyGrid
     layers: Layers
     metrics: Metrics
-    cloud_chunks: tuple[CloudChunk, ...]
+    cloud: CloudView = field(repr=False, compare=False)
     history: tuple[HistorySample, ...]
     timeline: tuple[TimelineEvent, ...]
     params: Params
     compute_time_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def cloud_chunks(self) -> tuple[CloudChunk, ...]:
+        """Every chunk of the 3D cloud after this step, oldest first; a UI sends only the new ones.
+        Waits until the background integrator has added this step's images (``cloud.ready`` says
+        whether it would)."""
+        return self.cloud.chunks()
 
     @property
     def done(self) -> bool:

@@ -302,6 +302,7 @@ def test_tiny_trajectory_keeps_clear_of_the_ground_truth(tiny):
 def _comparable(snap: Snapshot) -> dict:
     m = dataclasses.asdict(snap.metrics)
     del m["wall_time_s"]  # wall clock: reported, never decides anything
+    m["cloud"] = snap.metrics.cloud_points  # the view itself is a handle; its size is the figure
     return m
 
 

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from planner.grid import Cell, GridSpec, OccupancyGrid
+from planner.mapping.cloud_integrator import CloudView
 from planner.mission.snapshot import EMPTY_XY, Layers, Metrics, Snapshot, frozen
 from planner.params import Params
 from planner.render import layers as L
@@ -62,8 +63,8 @@ def make_snapshot(grid: OccupancyGrid, pose: Pose2D | None = None, **layer_overr
         trail_xy_m=frozen(np.array([[pose.x_m, pose.y_m]])),
         grid=grid,
         layers=Layers(**base),
-        metrics=Metrics(0.0, 0.0, 0, grid.free_area_m2(), 0.0, 0, 0, 0.0),
-        cloud_chunks=(),
+        metrics=Metrics(0.0, 0.0, 0, grid.free_area_m2(), 0.0, CloudView.empty(), 0, 0.0),
+        cloud=CloudView.empty(),
         history=(),
         timeline=(),
         params=Params(),
