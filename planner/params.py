@@ -220,6 +220,16 @@ class Params(BaseModel):
         le=20.0,
         description="While exploring, informative cells closer than this to unknown space wait for a later generation (0: plan every known cell, as the paper).",
     )
+    observation_closed_rooms_only: bool = Field(
+        False,
+        description="While exploring, plan only rooms (free space cut at doors) with no frontier left, each once, and count th_f over their free area; an extension beyond the paper's III-B (False: plan every known cell, as the paper).",
+    )
+    observation_room_coverage_threshold: float = Field(
+        0.8,
+        gt=0.0,
+        le=1.0,
+        description="With observation_closed_rooms_only, the share of a closed room's informative cells its generation covers; the map's generation covers th_c of all (extension beyond III-B).",
+    )
     route_exploration_last: bool = Field(
         False,
         description="Order V = V_e ∪ V_o as an open path that must end at V_e (visit known viewpoints before leaving known space) instead of the paper's free end (III-B).",

@@ -33,7 +33,13 @@ import numpy as np
 from scipy import ndimage
 
 from planner.core.coverage import CoverageModel, SensorModel
-from planner.core.frontiers import ExplorationChoice, FrontierMemory, choose_exploration_target
+from planner.core.frontiers import (
+    ExplorationChoice,
+    FrontierMemory,
+    choose_exploration_target,
+    cluster_frontiers,
+    frontier_cells,
+)
 from planner.core.informative import (
     InformativeRegion,
     informative_mask,
@@ -41,6 +47,7 @@ from planner.core.informative import (
     without_observed,
 )
 from planner.core.paths import GridGraph, coarse_pairwise_path_lengths, smooth_path
+from planner.core.rooms import closed_rooms, segment_rooms
 from planner.core.tour import plan_route
 from planner.core.traversability import reachable_mask, snap_to_traversable, traversable_mask
 from planner.core.viewpoints import ViewpointPlan, plan_observation_viewpoints
@@ -69,6 +76,9 @@ MAX_ITERATIONS_PER_STEP = 200
 MAX_IDLE_STEPS = 50
 #: Generations beyond this on a complete map end the mission (a safety net; never reached in tests).
 MAX_TOPUP_GENERATIONS = 20
+#: Widest opening, metres, that separates two rooms for ``observation_closed_rooms_only`` (the doors
+#: of the bundled worlds are 1.0 and 1.2 m wide; their corridors about 2 m).
+ROOM_DOOR_WIDTH_M = 1.2
 
 
 @dataclass(frozen=True)
@@ -138,6 +148,10 @@ class MissionPlanner:
         self._credited_version = -1
         self._full_region_version = -1
         self._full_region: InformativeRegion | None = None
+        self._rooms_key: tuple[int, int] | None = None
+        self._closed_rooms: np.ndarray | None = None
+        self._rooms_memory: FrontierMemory | None = None
+        self._planned = np.zeros(spec.shape, dtype=bool)  # cells a rooms-only generation planned
 
     # --- parameters and notes --------------------------------------------------------------------
     def set_params(self, params: Params) -> None:
@@ -375,9 +389,53 @@ class MissionPlanner:
         else:
             self.route = [new if t.kind == "exploration" else t for t in self.route]
 
+    def _closed_room_cells(self, grid: OccupancyGrid) -> np.ndarray:
+        """(rows, cols) bool: the free cells of rooms (:mod:`planner.core.rooms`) that hold no
+        frontier the exploration still pursues (a kept cluster not set aside in the memory).
+
+        Frontiers set aside (behind furniture, out of reach) and clusters of at most th_n cells do
+        not keep a room open: the robot will not map them, so the room is as finished as it gets.
+        """
+        # The memory is immutable (each update is a new object), so identity says it changed.
+        key = (self._map_version, id(self.memory))
+        if self._rooms_key != key or self._rooms_memory is not self.memory:
+            p = self.params
+            t0 = time.perf_counter()
+            labels, count = segment_rooms(grid, ROOM_DOOR_WIDTH_M)
+            frontier = np.zeros(self.spec.shape, dtype=bool)
+            for cluster in cluster_frontiers(
+                frontier_cells(grid),
+                self.spec,
+                p.frontier_cluster_distance_m,
+                p.frontier_min_cluster_size,
+            ):
+                if self.memory.lookup(cluster) is None:
+                    frontier[cluster.cells_rc[:, 0], cluster.cells_rc[:, 1]] = True
+            self._closed_rooms = closed_rooms(labels, count, frontier)
+            self._rooms_key = key
+            self._rooms_memory = self.memory
+            self.compute_s["viewpoints"] += time.perf_counter() - t0
+        assert self._closed_rooms is not None
+        return self._closed_rooms
+
+    def _closed_rooms_only(self) -> bool:
+        """Whether generations now plan only closed rooms (while an integrated mission explores)."""
+        return (
+            self.params.observation_closed_rooms_only
+            and self.strategy.observes_while_exploring
+            and not self.exploration_done
+        )
+
     def _generation_state(self, grid: OccupancyGrid) -> GenerationState:
+        # Planning only closed rooms, th_f counts the free area of closed rooms: a generation is due
+        # once that much more of the map is finished, not merely known.
+        known_free_m2 = (
+            float(np.count_nonzero(self._closed_room_cells(grid))) * self.spec.cell_area_m2
+            if self._closed_rooms_only()
+            else grid.free_area_m2()
+        )
         return GenerationState(
-            known_free_m2=grid.free_area_m2(),
+            known_free_m2=known_free_m2,
             free_at_last_generation_m2=self.free_at_generation_m2,
             generations=self.generations,
             exploration_done=self.exploration_done,
@@ -403,10 +461,28 @@ class MissionPlanner:
             if robot_rc is not None
             else np.zeros_like(traversable)
         )
-        # th_c is a share of the whole informative region of the current map (II-C-1); cells already
-        # observed count, so a generation only has to cover what is still missing of that share.
-        n_all, n_observed = self._informative_counts(grid)
-        needed = (self.params.coverage_threshold * n_all - n_observed) / max(n_all - n_observed, 1)
+        rooms_only = self._closed_rooms_only()
+        if rooms_only:
+            # Each closed room is planned once while exploring: its cells not planned before, to
+            # observation_room_coverage_threshold of them (cells observed already through a door
+            # count). What its viewpoints leave uncovered waits for the generation on the complete
+            # map, which reaches th_c over the whole map and may leave its hardest cells out, where a
+            # plan of each room to th_c pays a viewpoint per room for that room's last corners.
+            fresh = self.informative_mask(grid) & self._closed_room_cells(grid) & ~self._planned
+            n_all = int(np.count_nonzero(fresh))
+            n_observed = int(np.count_nonzero(fresh & self.observed))
+            self._planned |= fresh
+        else:
+            # th_c is a share of the whole informative region of the current map (II-C-1); cells
+            # already observed count, so a generation only has to cover what is still missing of
+            # that share.
+            n_all, n_observed = self._informative_counts(grid)
+        th = (
+            self.params.observation_room_coverage_threshold
+            if rooms_only
+            else self.params.coverage_threshold
+        )
+        needed = (th * n_all - n_observed) / max(n_all - n_observed, 1)
         self.generations += 1
         self.free_at_generation_m2 = state.known_free_m2
         self.generated_on_complete_map |= self.exploration_done
@@ -437,12 +513,18 @@ class MissionPlanner:
                 < settle_m
             )
             skip = self.observed | near
+        if rooms_only:
+            # A room with a frontier left is not finished: its furniture, and the doorway that may
+            # see it together with the corridor, are not mapped yet, so a later generation plans it.
+            skip = skip | ~fresh
         plan = plan_observation_viewpoints(
             grid, skip, reachable, gen_params, self.rng, tables_from=self._model
         )
         self.compute_s["viewpoints"] += time.perf_counter() - t0
         self.plan = plan
-        keep = [t for t in self.route if t.kind == "exploration"]
+        # A rooms-only plan adds to the viewpoints planned for the rooms before it (they cover other
+        # cells); any other plan replaces them (it covers all that is left).
+        keep = [t for t in self.route if t.kind == "exploration" or rooms_only]
         self.route = keep + [
             Target("observation", (float(x), float(y))) for x, y in plan.viewpoints_xy_m
         ]
