@@ -10,7 +10,9 @@ Segmentation (:func:`segment_rooms`), a morphological one:
 1. **Cores**: the free cells farther than half the door width plus one cell from every cell that is
    not free (occupied or unknown; exact Euclidean distance between cell centres). A doorway of
    ``door_width_m`` or narrower holds no core cell, so it cuts the free space, while a corridor wider
-   than that keeps a core along its middle. Each 8-connected component of core cells is a room core.
+   than that keeps a core along its middle. Each 8-connected component of core cells is a room core;
+   cores smaller than ``min_core_area_m2`` (a nook between two desks) are dropped, so their cells join
+   the room around them in step 2.
 2. **Rooms**: every free cell joins the core it reaches first through free space (geodesic distance,
    4-neighbour steps; a cell reached by two cores in the same step joins the higher label). Doorway
    cells so split between the two rooms they join.
@@ -19,7 +21,8 @@ Segmentation (:func:`segment_rooms`), a morphological one:
 
 A room is closed (:func:`closed_rooms`) when none of its cells is in the given frontier mask (free
 cells next to unknown space, :func:`planner.core.frontiers.frontier_cells`, or only the clusters the
-exploration still pursues).
+exploration still pursues). :func:`room_neighbours` tells which rooms touch (a corridor touches every
+room along it).
 """
 
 from __future__ import annotations
@@ -33,21 +36,27 @@ _FOUR = ndimage.generate_binary_structure(2, 1)
 _EIGHT = ndimage.generate_binary_structure(2, 2)
 
 
-def segment_rooms(grid: OccupancyGrid, door_width_m: float) -> tuple[np.ndarray, int]:
+def segment_rooms(
+    grid: OccupancyGrid, door_width_m: float, min_core_area_m2: float = 0.0
+) -> tuple[np.ndarray, int]:
     """Cut the known free space of ``grid`` into rooms at openings up to ``door_width_m`` wide.
 
     Args:
         grid: the robot's map; only FREE cells belong to rooms (occupied and unknown cells bound them).
         door_width_m: widest opening, metres, that separates two rooms.
+        min_core_area_m2: cores smaller than this are dropped, so the nook between two pieces of
+            furniture joins the room around it instead of being a room (0: keep every core).
     Returns:
         labels: (rows, cols) int32, 0 on cells that are not free, 1..count on free cells (every free
             cell has a room).
         count: the number of rooms.
     Raises:
-        ValueError: ``door_width_m`` not positive and finite.
+        ValueError: ``door_width_m`` not positive and finite, or ``min_core_area_m2`` negative.
     """
     if not (np.isfinite(door_width_m) and door_width_m > 0):
         raise ValueError(f"door_width_m must be positive and finite, got {door_width_m}")
+    if not (np.isfinite(min_core_area_m2) and min_core_area_m2 >= 0):
+        raise ValueError(f"min_core_area_m2 must be >= 0 and finite, got {min_core_area_m2}")
     free = grid.free
     labels = np.zeros(grid.spec.shape, dtype=np.int32)
     if not free.any():
@@ -60,6 +69,14 @@ def segment_rooms(grid: OccupancyGrid, door_width_m: float) -> tuple[np.ndarray,
     ]
     cores = clearance_cells > 0.5 * door_width_m / res + 1.0
     core_labels, count = ndimage.label(cores, structure=_EIGHT)
+    if min_core_area_m2 > 0 and count:
+        sizes = np.bincount(core_labels.ravel(), minlength=count + 1)
+        keep = sizes * grid.spec.cell_area_m2 >= min_core_area_m2
+        keep[0] = False
+        renumber = np.zeros(count + 1, dtype=np.int32)
+        renumber[keep] = np.arange(1, int(keep.sum()) + 1, dtype=np.int32)
+        core_labels = renumber[core_labels]
+        count = int(keep.sum())
     labels[:] = core_labels
     # Geodesic growth of the cores through free space, one 4-neighbour step per round; it ends when a
     # round adds nothing (at most the longest geodesic distance from a core, tens of rounds).
@@ -76,6 +93,24 @@ def segment_rooms(grid: OccupancyGrid, door_width_m: float) -> tuple[np.ndarray,
         labels[open_cells] = rest[open_cells] + count
         count += n_rest
     return labels, int(count)
+
+
+def room_neighbours(labels: np.ndarray, count: int) -> np.ndarray:
+    """Which rooms touch: two rooms are neighbours where a cell of one shares an edge with the other.
+
+    Args:
+        labels: (rows, cols) int32 rooms from :func:`segment_rooms` (0: not free).
+        count: the number of rooms.
+    Returns:
+        (count + 1, count + 1) bool symmetric, False on the diagonal and in row and column 0.
+    """
+    labels = np.asarray(labels)
+    touch = np.zeros((count + 1, count + 1), dtype=bool)
+    for a, b in ((labels[:-1, :], labels[1:, :]), (labels[:, :-1], labels[:, 1:])):
+        pair = (a != b) & (a > 0) & (b > 0)
+        touch[a[pair], b[pair]] = True
+    touch |= touch.T
+    return touch
 
 
 def closed_rooms(labels: np.ndarray, count: int, frontier: np.ndarray) -> np.ndarray:
@@ -102,4 +137,4 @@ def closed_rooms(labels: np.ndarray, count: int, frontier: np.ndarray) -> np.nda
     return ~open_room[labels]
 
 
-__all__ = ["closed_rooms", "segment_rooms"]
+__all__ = ["closed_rooms", "room_neighbours", "segment_rooms"]

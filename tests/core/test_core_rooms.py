@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.core.frontiers import frontier_cells
-from planner.core.rooms import closed_rooms, segment_rooms
+from planner.core.rooms import closed_rooms, room_neighbours, segment_rooms
 from planner.grid import Cell, GridSpec, OccupancyGrid
 
 RES = 0.1
@@ -139,3 +139,65 @@ def test_every_free_cell_has_one_room_and_closed_rooms_are_whole(rows, cols, see
     for room in range(1, count + 1):
         inside = closed[labels == room]
         assert inside.all() or not inside.any()
+
+
+# A corridor with two rooms north of it, each behind a two-cell door: the corridor touches both
+# rooms, each room only the corridor.
+CORRIDOR = """
+#####################
+#........#..........#
+#........#..........#
+#........#..........#
+#........#..........#
+#........#..........#
+#........#..........#
+####..########..#####
+#...................#
+#...................#
+#...................#
+#...................#
+#...................#
+#####################
+"""
+
+
+def test_a_corridor_touches_every_room_along_it(ascii_grid):
+    grid = ascii_grid(CORRIDOR, RES)
+    labels, count = segment_rooms(grid, DOOR_M)
+    assert count == 3
+    corridor, west, east = labels[3, 10], labels[10, 3], labels[10, 15]
+    assert len({int(corridor), int(west), int(east)}) == 3
+    touch = room_neighbours(labels, count)
+    assert touch.shape == (4, 4)
+    assert np.array_equal(touch, touch.T) and not touch.diagonal().any() and not touch[0].any()
+    assert touch[corridor, west] and touch[corridor, east] and not touch[west, east]
+    assert touch.sum(axis=1)[corridor] == 2
+
+
+# An alcove (7 x 7 cells, a core of 3 x 3 cells = 0.09 m^2) behind a two-cell gap off a room whose
+# core is 6 x 8 cells = 0.48 m^2.
+ALCOVE = """
+####################
+#.......#..........#
+#.......#..........#
+#.......#..........#
+#..................#
+#..................#
+#.......#..........#
+#.......#..........#
+#########..........#
+????????#..........#
+????????############
+"""
+
+
+def test_a_core_below_the_minimum_area_joins_the_room_around_it(ascii_grid):
+    grid = ascii_grid(ALCOVE, RES)
+    labels, count = segment_rooms(grid, DOOR_M)
+    assert count == 2
+    assert np.unique(labels[3:10, 1:8]).size == 1 and labels[3, 1] != labels[1, 12]
+    labels, count = segment_rooms(grid, DOOR_M, min_core_area_m2=0.2)
+    assert count == 1
+    assert np.array_equal(labels == 1, grid.free)
+    with pytest.raises(ValueError, match="min_core_area_m2"):
+        segment_rooms(grid, DOOR_M, min_core_area_m2=-1.0)
