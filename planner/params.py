@@ -222,7 +222,7 @@ class Params(BaseModel):
     )
     observation_closed_rooms_only: bool = Field(
         False,
-        description="While exploring, plan only rooms (free space cut at doors) with no frontier left, each once, and count th_f over their free area; an extension beyond the paper's III-B (False: plan every known cell, as the paper).",
+        description="While exploring, plan only rooms (free space cut at doors) with no frontier left that join at most one other room (not corridors), each once, and count th_f over their free area; an extension beyond the paper's III-B (False: plan every known cell, as the paper).",
     )
     observation_room_coverage_threshold: float = Field(
         0.8,

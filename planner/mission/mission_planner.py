@@ -47,7 +47,7 @@ from planner.core.informative import (
     without_observed,
 )
 from planner.core.paths import GridGraph, coarse_pairwise_path_lengths, smooth_path
-from planner.core.rooms import closed_rooms, segment_rooms
+from planner.core.rooms import closed_rooms, room_neighbours, segment_rooms
 from planner.core.tour import plan_route
 from planner.core.traversability import reachable_mask, snap_to_traversable, traversable_mask
 from planner.core.viewpoints import ViewpointPlan, plan_observation_viewpoints
@@ -79,6 +79,9 @@ MAX_TOPUP_GENERATIONS = 20
 #: Widest opening, metres, that separates two rooms for ``observation_closed_rooms_only`` (the doors
 #: of the bundled worlds are 1.0 and 1.2 m wide; their corridors about 2 m).
 ROOM_DOOR_WIDTH_M = 1.2
+#: Room cores smaller than this, m^2, are nooks between furniture, not rooms (a room of the bundled
+#: worlds has a core of several m^2).
+ROOM_MIN_CORE_AREA_M2 = 0.5
 
 
 @dataclass(frozen=True)
@@ -391,7 +394,8 @@ class MissionPlanner:
 
     def _closed_room_cells(self, grid: OccupancyGrid) -> np.ndarray:
         """(rows, cols) bool: the free cells of rooms (:mod:`planner.core.rooms`) that hold no
-        frontier the exploration still pursues (a kept cluster not set aside in the memory).
+        frontier the exploration still pursues (a kept cluster not set aside in the memory) and
+        that join at most one other room.
 
         Frontiers set aside (behind furniture, out of reach) and clusters of at most th_n cells do
         not keep a room open: the robot will not map them, so the room is as finished as it gets.
@@ -401,7 +405,7 @@ class MissionPlanner:
         if self._rooms_key != key or self._rooms_memory is not self.memory:
             p = self.params
             t0 = time.perf_counter()
-            labels, count = segment_rooms(grid, ROOM_DOOR_WIDTH_M)
+            labels, count = segment_rooms(grid, ROOM_DOOR_WIDTH_M, ROOM_MIN_CORE_AREA_M2)
             frontier = np.zeros(self.spec.shape, dtype=bool)
             for cluster in cluster_frontiers(
                 frontier_cells(grid),
@@ -411,7 +415,11 @@ class MissionPlanner:
             ):
                 if self.memory.lookup(cluster) is None:
                     frontier[cluster.cells_rc[:, 0], cluster.cells_rc[:, 1]] = True
-            self._closed_rooms = closed_rooms(labels, count, frontier)
+            # A room that joins two or more others (a corridor) waits for the complete map: its walls
+            # are best seen from the doorways of the rooms along it, which that plan shares between
+            # the room and the corridor; planned alone it takes viewpoints of its own.
+            hub = room_neighbours(labels, count).sum(axis=1) >= 2
+            self._closed_rooms = closed_rooms(labels, count, frontier) & ~hub[labels]
             self._rooms_key = key
             self._rooms_memory = self.memory
             self.compute_s["viewpoints"] += time.perf_counter() - t0
