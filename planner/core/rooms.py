@@ -27,6 +27,7 @@ room along it).
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
@@ -34,6 +35,7 @@ from planner.grid import OccupancyGrid
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
 _EIGHT = ndimage.generate_binary_structure(2, 2)
+_FOUR_U8 = _FOUR.astype(np.uint8)
 
 
 def segment_rooms(
@@ -80,14 +82,28 @@ def segment_rooms(
     labels[:] = core_labels
     # Geodesic growth of the cores through free space, one 4-neighbour step per round; it ends when a
     # round adds nothing (at most the longest geodesic distance from a core, tens of rounds).
+    # OpenCV's dilation (a max filter; ties go to the higher label) on uint16 is about ten times
+    # faster than ndimage's; labels beyond uint16 (never on a building's map) take ndimage's.
     open_cells = free & (labels == 0)
+    if count < np.iinfo(np.uint16).max:
+        work = labels.astype(np.uint16)
+
+        def dilate(a):
+            return cv2.dilate(a, _FOUR_U8, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    else:
+        work = labels
+
+        def dilate(a):
+            return ndimage.grey_dilation(a, footprint=_FOUR, mode="constant", cval=0)
+
     while count and open_cells.any():
-        grown = ndimage.grey_dilation(labels, footprint=_FOUR)
+        grown = dilate(work)
         new = open_cells & (grown > 0)
         if not new.any():
             break
-        labels[new] = grown[new]
+        work[new] = grown[new]
         open_cells &= ~new
+    labels[:] = work
     if open_cells.any():
         rest, n_rest = ndimage.label(open_cells, structure=_FOUR)
         labels[open_cells] = rest[open_cells] + count
