@@ -96,7 +96,9 @@ def run(quick: bool) -> dict:
         f"mission_status_{suffix}": snap.status,
         f"mission_stage_s_{suffix}": {k: round(v, 2) for k, v in stages.items()},
         f"mission_background_s_{suffix}": {k: round(v, 2) for k, v in background.items()},
-        f"mission_share_camera_{suffix}": round((background["camera"] + background["cloud"]) / wall, 3),
+        f"mission_share_camera_{suffix}": round(
+            (background["camera"] + background["cloud"]) / wall, 3
+        ),
         f"mission_share_lidar_map_{suffix}": round((stages["lidar"] + stages["mapping"]) / wall, 3),
         f"mission_share_planning_{suffix}": round(
             (stages["frontiers"] + stages["viewpoints"] + stages["route"]) / wall, 3

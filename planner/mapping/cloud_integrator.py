@@ -115,7 +115,9 @@ class CloudIntegrator:
         t0 = time.perf_counter()
         try:
             for image in images:
-                self._cloud.add(image.points_xyz_m, image.colors_rgb, row_stride=image.image_width_px)
+                self._cloud.add(
+                    image.points_xyz_m, image.colors_rgb, row_stride=image.image_width_px
+                )
         finally:
             # One worker adds the observations in order: this is entry len(self._after).
             self._after.append((len(self._cloud.chunks), len(self._cloud)))
