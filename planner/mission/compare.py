@@ -4,6 +4,10 @@
 tabulates what Table I reports (visited observation viewpoints, total time, travelled distance) as mean
 and standard deviation over seeds, the ratio integrated / separate for time and distance, and, for the
 paper's own environments ``env_a`` and ``env_b``, the paper's figures beside ours.
+
+The paper's claim is about each run (the same viewpoints, less time, less travel), and the means can hide
+how often it holds, so the table also pairs the strategies seed by seed: on how many seeds Strategy 1
+was faster, travelled less, visited within one viewpoint of Strategy 2, and all three at once.
 """
 
 from __future__ import annotations
@@ -64,6 +68,30 @@ class ComparisonTable:
         sep = self.stat("separate", key).mean
         return self.stat("integrated", key).mean / sep if sep > 0 else None
 
+    def paired(self) -> dict[str, int]:
+        """Seed by seed, Strategy 1 against Strategy 2 (the same seed, hence the same start and
+        generator): how many seeds S1 took less total time (``faster``), travelled less
+        (``shorter``), visited within one observation viewpoint of S2 (``viewpoints_within_one``),
+        and all three at once (``all_three``), out of ``seeds``."""
+        faster = shorter = within = all_three = 0
+        for a, b in zip(self.runs["integrated"], self.runs["separate"], strict=True):
+            f = a["total_time_s"] < b["total_time_s"]
+            s = a["travelled_distance_m"] < b["travelled_distance_m"]
+            w = abs(a["observation_viewpoints_visited"] - b["observation_viewpoints_visited"]) <= 1
+            faster, shorter, within, all_three = (
+                faster + f,
+                shorter + s,
+                within + w,
+                all_three + (f and s and w),
+            )
+        return {
+            "seeds": len(self.seeds),
+            "faster": faster,
+            "shorter": shorter,
+            "viewpoints_within_one": within,
+            "all_three": all_three,
+        }
+
     def to_dict(self) -> dict:
         rows = {}
         for key, _, _ in ROWS:
@@ -79,6 +107,7 @@ class ComparisonTable:
                 "total_time_s": self.ratio("total_time_s"),
                 "travelled_distance_m": self.ratio("travelled_distance_m"),
             },
+            "paired": self.paired(),
             "status": {s: [r["status"] for r in self.runs[s]] for s in STRATEGIES},
             "informative_coverage": {
                 s: [r["informative_coverage"] for r in self.runs[s]] for s in STRATEGIES
@@ -127,6 +156,24 @@ class ComparisonTable:
             f"Status: integrated {', '.join(status['integrated'])}; separate {', '.join(status['separate'])}. "
             f"Lowest informative coverage: integrated {cov['integrated']:.3f}, separate {cov['separate']:.3f}.",
         ]
+        p = self.paired()
+        lines += [
+            "",
+            f"Seed by seed, Strategy 1 was faster on {p['faster']} of {p['seeds']} seeds, shorter on "
+            f"{p['shorter']}, within one viewpoint of Strategy 2 on {p['viewpoints_within_one']}, "
+            f"and all three on {p['all_three']}.",
+            "",
+            "| seed | viewpoints S1 : S2 | total time S1 : S2 | travelled distance S1 : S2 |",
+            "| --- | --- | --- | --- |",
+        ]
+        for seed, a, b in zip(
+            self.seeds, self.runs["integrated"], self.runs["separate"], strict=True
+        ):
+            lines.append(
+                f"| {seed} | {a['observation_viewpoints_visited']} : {b['observation_viewpoints_visited']} "
+                f"| {a['total_time_s']:.1f} : {b['total_time_s']:.1f} s "
+                f"| {a['travelled_distance_m']:.1f} : {b['travelled_distance_m']:.1f} m |"
+            )
         return "\n".join(lines) + "\n"
 
 

@@ -322,6 +322,34 @@ def test_table_i_on_env_b_shows_the_papers_figures_beside_ours():
     assert PAPER_TABLE_I["env_a"]["integrated"] == (6, 654.1, 44.54)
 
 
+def test_table_i_pairs_the_strategies_seed_by_seed():
+    # Seed 0: S1 faster and shorter, same viewpoints. Seed 1: faster but longer (64 < 70), one more
+    # viewpoint. Seed 2: slower, shorter, two more viewpoints.
+    runs = {
+        "integrated": [
+            _run("integrated", 0, 4, 300.0, 30.0),
+            _run("integrated", 1, 5, 340.0, 70.0),
+            _run("integrated", 2, 6, 600.0, 40.0),
+        ],
+        "separate": [
+            _run("separate", 0, 4, 500.0, 60.0),
+            _run("separate", 1, 4, 520.0, 64.0),
+            _run("separate", 2, 4, 520.0, 64.0),
+        ],
+    }
+    table = ComparisonTable(world="tiny", seeds=(0, 1, 2), runs=runs)
+    expected = {"seeds": 3, "faster": 2, "shorter": 2, "viewpoints_within_one": 2, "all_three": 1}
+    assert table.paired() == expected
+    assert table.to_dict()["paired"] == expected
+    markdown = table.to_markdown()
+    assert (
+        "faster on 2 of 3 seeds, shorter on 2, within one viewpoint of Strategy 2 on 2, "
+        "and all three on 1." in " ".join(markdown.split())
+    )
+    per_seed = [ln for ln in markdown.splitlines() if ln.startswith("| 1 |")]
+    assert per_seed == ["| 1 | 5 : 4 | 340.0 : 520.0 s | 70.0 : 64.0 m |"]
+
+
 def test_table_i_json_stays_json_when_a_ratio_is_undefined():
     """A separate run that never moved makes the distance ratio undefined: null, not NaN."""
     table = _table("tiny", separate_dist=(0.0, 0.0))
