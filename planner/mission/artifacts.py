@@ -3,7 +3,7 @@
 A contract users and scripts rely on (issue: missions end to end):
 
 - ``metrics.json``: world, strategy, seed, status, status_reason, observation_viewpoints_visited,
-  total_time_s (simulated), travelled_distance_m, informative_coverage (0-1, on the robot's map),
+  total_time_s (simulated) and its time_breakdown_s (driving, turning, observing), travelled_distance_m, informative_coverage (0-1, on the robot's map),
   informative_surface_coverage_3d (0-1, of the ground truth's informative surfaces),
   explored_free_area_m2, ground_truth_free_area_m2, replans, wall_time_s, compute_time_s by stage,
   params (every parameter by name);
@@ -65,6 +65,7 @@ def metrics_dict(session) -> dict:
         "status_reason": snap.status_reason,
         "observation_viewpoints_visited": m.observation_viewpoints_visited,
         "total_time_s": m.t_s,
+        "time_breakdown_s": session.time_breakdown_s,
         "travelled_distance_m": m.travelled_distance_m,
         "informative_coverage": m.informative_coverage,
         "informative_surface_coverage_3d": surface_coverage_3d(session),

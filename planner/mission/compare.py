@@ -156,6 +156,7 @@ class ComparisonTable:
             f"Status: integrated {', '.join(status['integrated'])}; separate {', '.join(status['separate'])}. "
             f"Lowest informative coverage: integrated {cov['integrated']:.3f}, separate {cov['separate']:.3f}.",
         ]
+        lines += ["", self._time_breakdown_line()]
         p = self.paired()
         lines += [
             "",
@@ -175,6 +176,21 @@ class ComparisonTable:
                 f"| {a['travelled_distance_m']:.1f} : {b['travelled_distance_m']:.1f} m |"
             )
         return "\n".join(lines) + "\n"
+
+    def _time_breakdown_line(self) -> str:
+        """Mean driving / turning / observing time per strategy (runs without the breakdown, from
+        older metrics.json files, are left out)."""
+        parts = []
+        for label, strategy in (("Strategy 1", "integrated"), ("Strategy 2", "separate")):
+            rows = [r["time_breakdown_s"] for r in self.runs[strategy] if "time_breakdown_s" in r]
+            if not rows:
+                return "Time by activity: not recorded."
+            mean = {k: statistics.fmean(float(r[k]) for r in rows) for k in rows[0]}
+            parts.append(
+                f"{label} drove {mean['driving']:.1f} s, turned in place {mean['turning']:.1f} s "
+                f"and observed {mean['observing']:.1f} s"
+            )
+        return "Time by activity (mean): " + "; ".join(parts) + "."
 
 
 def run_mission_metrics(world: World, params: Params, seed: int, strategy: str) -> dict:

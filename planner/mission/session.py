@@ -185,6 +185,19 @@ class Session:
         return self._sim.scene
 
     @property
+    def time_breakdown_s(self) -> dict[str, float]:
+        """Where the simulated time went, seconds: ``driving``, ``turning`` (in place, to each
+        path segment's heading) and ``observing`` (taking images); they add up to the total time."""
+        self._require()
+        assert self._sim is not None
+        robot = self._sim.robot
+        return {
+            "driving": robot.drive_time_s,
+            "turning": robot.turn_time_s,
+            "observing": robot.wait_time_s,
+        }
+
+    @property
     def trajectory(self) -> np.ndarray:
         """(T, 4) float64 rows ``t_s, x_m, y_m, theta_rad`` of the robot's true poses, in order."""
         self._require()

@@ -346,8 +346,21 @@ def test_table_i_pairs_the_strategies_seed_by_seed():
         "faster on 2 of 3 seeds, shorter on 2, within one viewpoint of Strategy 2 on 2, "
         "and all three on 1." in " ".join(markdown.split())
     )
+    assert "Time by activity: not recorded." in markdown  # these fake runs have no breakdown
     per_seed = [ln for ln in markdown.splitlines() if ln.startswith("| 1 |")]
     assert per_seed == ["| 1 | 5 : 4 | 340.0 : 520.0 s | 70.0 : 64.0 m |"]
+
+
+def test_table_i_shows_the_mean_time_by_activity():
+    table = _table("tiny")
+    for strategy, turning in (("integrated", (10.0, 30.0)), ("separate", (40.0, 60.0))):
+        for run, turn_s in zip(table.runs[strategy], turning, strict=True):
+            run["time_breakdown_s"] = {"driving": 100.0, "turning": turn_s, "observing": 28.0}
+    line = next(ln for ln in table.to_markdown().splitlines() if ln.startswith("Time by"))
+    assert line == (
+        "Time by activity (mean): Strategy 1 drove 100.0 s, turned in place 20.0 s and observed "
+        "28.0 s; Strategy 2 drove 100.0 s, turned in place 50.0 s and observed 28.0 s."
+    )
 
 
 def test_table_i_json_stays_json_when_a_ratio_is_undefined():

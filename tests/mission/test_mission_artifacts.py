@@ -95,6 +95,15 @@ def test_metrics_json_holds_every_key_and_the_session_values(out, mission):
     assert metrics["status"] in {"complete", "stuck", "timeout"} and metrics["status_reason"]
     assert metrics["observation_viewpoints_visited"] == m.observation_viewpoints_visited >= 1
     assert metrics["total_time_s"] == m.t_s == mission.trajectory[-1, 0]
+    # Driving, turning and observing add up to the total; observing is the images' time.
+    parts = metrics["time_breakdown_s"]
+    assert set(parts) == {"driving", "turning", "observing"}
+    assert sum(parts.values()) == pytest.approx(metrics["total_time_s"], abs=1e-6)
+    p = snap.params
+    assert parts["observing"] == pytest.approx(
+        m.observation_viewpoints_visited * p.camera_pan_positions * p.camera_time_per_image_s
+    )
+    assert parts["driving"] == pytest.approx(m.travelled_distance_m / p.robot_linear_speed_mps)
     assert metrics["travelled_distance_m"] == m.travelled_distance_m
     assert metrics["informative_coverage"] == m.informative_coverage
     assert 0.0 <= metrics["informative_coverage"] <= 1.0
