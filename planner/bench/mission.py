@@ -5,6 +5,9 @@
   a fully explored robot map here; this is a benchmark input, not something a mission does).
 - ``mission_realtime_factor_env_a``: an integrated env_a mission with the full 640x480 camera,
   ``total_time_s / wall_time_s`` (the issue asks for at least 100). ``--quick`` runs env_b instead.
+- ``mission_inline_cloud_over_background_env_a``: the wall time of the same mission with the
+  images added to the cloud in line (``Session(background_cloud=False)``, measured first in the same
+  run) over the background integrator's; the missions must be identical.
 - ``mission_stage_s_env_a``: where that wall time went on the planner's thread, seconds: ``lidar``
   (the simulated scans), ``mapping`` (log-odds integration, map classification, traversable mask and
   graph), ``frontiers``, ``viewpoints`` (informative region, candidates, GHEC, coverage checks),
@@ -61,11 +64,23 @@ def run(quick: bool) -> dict:
     params = Params()
     replan_s, viewpoints = full_replan_s("env_a", params, 1 if quick else 3)
     world_name = "env_b" if quick else "env_a"
+    world = load_world(world_name)
+    # The reference, in the same run: the same mission with the images added to the cloud in line.
+    inline = Session(background_cloud=False)
+    inline.reset(world, params, 0, "integrated")
+    t0 = time.perf_counter()
+    inline_snap = inline.run()
+    inline_wall = time.perf_counter() - t0
     session = Session()
-    session.reset(load_world(world_name), params, 0, "integrated")
+    session.reset(world, params, 0, "integrated")
     t0 = time.perf_counter()
     snap = session.run()
     wall = time.perf_counter() - t0
+    if (snap.metrics.t_s, snap.metrics.cloud_points) != (
+        inline_snap.metrics.t_s,
+        inline_snap.metrics.cloud_points,
+    ):
+        raise RuntimeError("the background cloud changed the mission: a bug, not a figure")
     compute = snap.compute_time_s
     # The simulator's own sensor time (not part of the planner's compute times); the bench reads
     # the session's simulator, which the planner never sees.
@@ -92,6 +107,7 @@ def run(quick: bool) -> dict:
         "replan_viewpoints_env_a": viewpoints,
         f"mission_realtime_factor_{suffix}": round(snap.metrics.t_s / wall, 1),
         f"mission_wall_s_{suffix}": round(wall, 2),
+        f"mission_inline_cloud_over_background_{suffix}": round(inline_wall / wall, 2),
         f"mission_total_time_s_{suffix}": round(snap.metrics.t_s, 1),
         f"mission_status_{suffix}": snap.status,
         f"mission_stage_s_{suffix}": {k: round(v, 2) for k, v in stages.items()},

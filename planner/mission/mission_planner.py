@@ -88,6 +88,8 @@ class MissionPlanner:
         params: Params,
         strategy: IntegratedStrategy | SeparateStrategy,
         rng: np.random.Generator,
+        *,
+        background_cloud: bool = True,
     ) -> None:
         self.spec = spec
         self.params = params
@@ -97,7 +99,9 @@ class MissionPlanner:
         self.map = LogOddsMap.from_params(spec, params)
         # The 3D map, built on a worker thread from each observation's images (the planner never
         # reads it: what an observation covered comes from the coverage model).
-        self.cloud_integrator = CloudIntegrator(VoxelCloud(params.cloud_voxel_size_m))
+        self.cloud_integrator = CloudIntegrator(
+            VoxelCloud(params.cloud_voxel_size_m), background=background_cloud
+        )
         self._cloud_view = self.cloud_integrator.view()
         self.observed = np.zeros(spec.shape, dtype=bool)
         self.route: list[Target] = []

@@ -37,7 +37,10 @@ from planner.sim.world import Pose2D, World
 class Session:
     """A mission: create empty, then :meth:`reset`. Not thread-safe except :meth:`submit`."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, background_cloud: bool = True) -> None:
+        """``background_cloud=False`` adds each observation's images to the cloud in line, on the
+        session's thread: the same missions and cloud, slower (a reference for the benchmark)."""
+        self._background_cloud = background_cloud
         self._queue: queue.SimpleQueue[Command] = queue.SimpleQueue()
         self._sim: Simulator | None = None
         self._planner: MissionPlanner | None = None
@@ -78,6 +81,7 @@ class Session:
             params=params,
             strategy=make_strategy(strategy),
             rng=np.random.default_rng(seed),
+            background_cloud=self._background_cloud,
         )
         self._wall_start = time.perf_counter()
         self._wall_s = 0.0

@@ -331,6 +331,13 @@ def test_same_world_params_and_seed_give_the_same_mission(tiny, again):
     _assert_same_mission(again, tiny)
 
 
+def test_the_cloud_added_in_line_gives_the_same_mission_and_cloud(tiny, tiny_world, fast_params):
+    inline = Session(background_cloud=False)
+    inline.reset(tiny_world, fast_params, 0, "integrated")
+    inline.run()
+    _assert_same_mission(inline, tiny)  # trajectory, metrics, timeline and the cloud itself
+
+
 def test_a_reset_command_with_the_same_seed_replays_the_mission(tiny, again):
     """Reset reuses the simulator's scene and camera; the replay is still the same mission."""
     again.submit(Reset(seed=0))
