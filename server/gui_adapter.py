@@ -81,6 +81,10 @@ def metrics_markdown(snap: Snapshot) -> str:
     rows = [
         ("status", f"{snap.status}" + (f" ({snap.status_reason})" if snap.status_reason else "")),
         ("simulated time", f"{m.t_s:.1f} s"),
+        (
+            "driving / turning / observing",
+            f"{m.driving_time_s:.0f} / {m.turning_time_s:.0f} / {m.observing_time_s:.0f} s",
+        ),
         ("travelled distance", f"{m.travelled_distance_m:.2f} m"),
         ("observation viewpoints visited", f"{m.observation_viewpoints_visited}"),
         ("explored free area", f"{m.explored_free_area_m2:.1f} m²"),

@@ -747,6 +747,13 @@ class MissionPlanner:
             cloud=self._cloud_view,
             replans=self.replans,
             wall_time_s=wall_time_s,
+            **dict(
+                zip(
+                    ("driving_time_s", "turning_time_s", "observing_time_s"),
+                    body.time_breakdown_s,
+                    strict=True,
+                )
+            ),
         )
         return Snapshot(
             world_name=world_name,

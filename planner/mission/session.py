@@ -192,13 +192,11 @@ class Session:
     def time_breakdown_s(self) -> dict[str, float]:
         """Where the simulated time went, seconds: ``driving``, ``turning`` (in place, to each
         path segment's heading) and ``observing`` (taking images); they add up to the total time."""
-        self._require()
-        assert self._sim is not None
-        robot = self._sim.robot
+        m = self.snapshot.metrics
         return {
-            "driving": robot.drive_time_s,
-            "turning": robot.turn_time_s,
-            "observing": robot.wait_time_s,
+            "driving": m.driving_time_s,
+            "turning": m.turning_time_s,
+            "observing": m.observing_time_s,
         }
 
     @property

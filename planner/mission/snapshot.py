@@ -89,7 +89,11 @@ class Layers:
 
 @dataclass(frozen=True)
 class Metrics:
-    """The mission's figures so far (the paper's Table I and more). Times are simulated unless named wall."""
+    """The mission's figures so far (the paper's Table I and more). Times are simulated unless named wall.
+
+    ``t_s`` is the sum of ``driving_time_s``, ``turning_time_s`` (in place, to each path segment's
+    heading) and ``observing_time_s`` (taking images).
+    """
 
     t_s: float
     travelled_distance_m: float
@@ -99,6 +103,9 @@ class Metrics:
     cloud: CloudView = field(repr=False, compare=False)
     replans: int
     wall_time_s: float
+    driving_time_s: float = 0.0
+    turning_time_s: float = 0.0
+    observing_time_s: float = 0.0
 
     @property
     def cloud_points(self) -> int:

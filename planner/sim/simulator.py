@@ -61,6 +61,13 @@ class RobotBody:
         """(T, 4) float64 rows ``t_s, x_m, y_m, theta_rad``."""
         return self._sim.robot.trajectory
 
+    @property
+    def time_breakdown_s(self) -> tuple[float, float, float]:
+        """Seconds spent (driving, turning in place, taking images) so far; they add up to t_s
+        (the robot's own odometry and clock, not ground truth)."""
+        robot = self._sim.robot
+        return robot.drive_time_s, robot.turn_time_s, robot.wait_time_s
+
     def scan(self) -> LidarScan:
         """One 360-degree LIDAR scan from the current pose."""
         return self._sim.scan()

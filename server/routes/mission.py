@@ -48,6 +48,9 @@ class MetricsOut(BaseModel):
     cloud_points: int
     replans: int
     wall_time_s: float = Field(description="Planner wall-clock time so far, s.")
+    driving_time_s: float = Field(description="Simulated time spent driving, s.")
+    turning_time_s: float = Field(description="Simulated time spent turning in place, s.")
+    observing_time_s: float = Field(description="Simulated time spent taking images, s.")
 
 
 class EventOut(BaseModel):

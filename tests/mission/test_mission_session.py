@@ -264,6 +264,16 @@ def test_trajectory_and_clock_follow_the_motion_model(tiny):
         + n_obs * p.camera_pan_positions * p.camera_time_per_image_s
     )
     assert last.metrics.t_s == pytest.approx(expected_s, rel=1e-9)
+    # The split of the clock, as every snapshot reports it: each part from the trajectory.
+    m = last.metrics
+    assert m.driving_time_s == pytest.approx(step_m.sum() / p.robot_linear_speed_mps, rel=1e-9)
+    assert m.turning_time_s == pytest.approx(
+        turned_rad / math.radians(p.robot_turn_rate_deg_s), rel=1e-9
+    )
+    assert m.observing_time_s == n_obs * p.camera_pan_positions * p.camera_time_per_image_s
+    for snap in tiny.snapshots:
+        parts = snap.metrics.driving_time_s + snap.metrics.turning_time_s
+        assert parts + snap.metrics.observing_time_s == pytest.approx(snap.metrics.t_s, abs=1e-9)
 
 
 def test_reached_targets_are_on_the_trajectory(tiny):
