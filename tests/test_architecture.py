@@ -160,6 +160,7 @@ def test_the_robot_body_exposes_sensors_and_motion_only():
         "t_s",
         "travelled_distance_m",
         "trajectory",
+        "time_breakdown_s",  # its own clock: how long it drove, turned and took images
         "scan",
         "capture",
         "drive",
