@@ -48,6 +48,7 @@ from planner.grid import GridSpec, OccupancyGrid
 from planner.mapping.cloud import VoxelCloud
 from planner.mapping.cloud_integrator import CloudIntegrator
 from planner.mapping.occupancy import LogOddsMap
+from planner.mapping.raycast import traverse_grid
 from planner.mission.snapshot import (
     EMPTY_XY,
     HistorySample,
@@ -240,7 +241,9 @@ class MissionPlanner:
                 if target.kind == "exploration":
                     self.frontier_check_due = True
                 continue
-            path = np.vstack([[body.pose.x_m, body.pose.y_m], path])
+            path = path_from_robot(
+                self.spec, np.array([body.pose.x_m, body.pose.y_m]), path, traversable
+            )
             self.path_xy_m = frozen(path)
             limit = p.exploration_recheck_distance_m if target.kind == "exploration" else np.inf
             result = body.drive(
@@ -776,6 +779,32 @@ class MissionPlanner:
         )
 
 
+def path_from_robot(
+    spec: GridSpec, robot_xy_m: np.ndarray, path_xy_m: np.ndarray, traversable: np.ndarray
+) -> np.ndarray:
+    """The path to drive from ``robot_xy_m`` (2,): the robot's position, then ``path_xy_m`` (P, 2)
+    world-frame cell centres, the first of them the centre of the cell the robot's path starts in.
+
+    A robot that stopped between cell centres (at a re-check of V_e, say) would otherwise turn to
+    face its own cell's centre, a few centimetres off in any direction, drive there and turn back:
+    up to two half turns for nothing (on env_a this was half of all the turning). So that centre is
+    skipped when the straight segment from the robot to the next point crosses only cells that are
+    True in ``traversable`` (rows, cols) (exact traversal), the guarantee every other segment of the
+    path has. Returns (Q, 2) world-frame metres, Q = P or P + 1.
+    """
+    start = np.asarray(robot_xy_m, dtype=np.float64)[None, :]
+    if len(path_xy_m) >= 2:
+        offset = path_xy_m[1] - start[0]
+        length_m = float(np.hypot(offset[0], offset[1]))
+        if length_m > 0.0:
+            crossed = traverse_grid(
+                spec, start[0], (offset / length_m)[None, :], np.array([length_m])
+            )
+            if crossed.cells.size and traversable.flat[crossed.cells].all():
+                return np.vstack([start, path_xy_m[1:]])
+    return np.vstack([start, path_xy_m])
+
+
 def _near_polyline(points_xy_m: np.ndarray, path_xy_m: np.ndarray, radius_m: float) -> bool:
     """Whether any of ``points_xy_m`` (N, 2) is within ``radius_m`` of the polyline (P, 2)."""
     a = path_xy_m[:-1]
@@ -796,4 +825,4 @@ def _near_polyline(points_xy_m: np.ndarray, path_xy_m: np.ndarray, radius_m: flo
     return bool((d2 <= radius_m * radius_m).any())
 
 
-__all__ = ["MissionPlanner", "Target"]
+__all__ = ["MissionPlanner", "Target", "path_from_robot"]
