@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.params import Params
-from planner.sim.camera import DepthCapture, RgbdCamera
+from planner.sim.camera import DepthCapture, RgbdCamera, default_threads
 from planner.sim.ground_truth import ground_truth_grid
 from planner.sim.lidar import Lidar, LidarScan, clearance_cells
 from planner.sim.loaders import resolve_start
@@ -93,6 +93,17 @@ class RobotBody:
         return self._sim.drive(path_xy_m, max_distance_m, on_scan)
 
 
+def mission_camera_threads() -> int:
+    """Threads for a mission's camera: the CPUs this process may use but one, at least one.
+
+    In a mission the images are cast and added to the cloud in the background while the planner
+    works (:mod:`planner.mapping.cloud_integrator`), with time to spare; the planner's thread and the
+    integrator's keep about one CPU busy. More camera threads only compete with them. Measured on
+    env_a's full-camera mission with 2 CPUs: 9.8-9.9 s with one camera thread, 10.5-11.1 s with two.
+    """
+    return max(1, default_threads() - 1)
+
+
 class Simulator:
     """World, ground truth, sensors and robot for one mission.
 
@@ -129,7 +140,9 @@ class Simulator:
         if same_world and _camera_key(reuse.params) == camera_key:
             self.camera = reuse.camera
         else:
-            self.camera = RgbdCamera.from_params(self.scene.mesh, params)
+            self.camera = RgbdCamera.from_params(
+                self.scene.mesh, params, threads=mission_camera_threads()
+            )
         self.lidar = Lidar.from_params(params)
         # Where the ground truth leaves beams open (the scans skip those stretches: same scans).
         self._clearance = clearance_cells(self.ground_truth)
