@@ -37,7 +37,10 @@ from planner.sim.world import Pose2D, World
 class Session:
     """A mission: create empty, then :meth:`reset`. Not thread-safe except :meth:`submit`."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, background_cloud: bool = True) -> None:
+        """``background_cloud=False`` adds each observation's images to the cloud in line, on the
+        session's thread: the same missions and cloud, slower (a reference for the benchmark)."""
+        self._background_cloud = background_cloud
         self._queue: queue.SimpleQueue[Command] = queue.SimpleQueue()
         self._sim: Simulator | None = None
         self._planner: MissionPlanner | None = None
@@ -78,6 +81,7 @@ class Session:
             params=params,
             strategy=make_strategy(strategy),
             rng=np.random.default_rng(seed),
+            background_cloud=self._background_cloud,
         )
         self._wall_start = time.perf_counter()
         self._wall_s = 0.0
@@ -183,6 +187,17 @@ class Session:
         self._require()
         assert self._sim is not None
         return self._sim.scene
+
+    @property
+    def time_breakdown_s(self) -> dict[str, float]:
+        """Where the simulated time went, seconds: ``driving``, ``turning`` (in place, to each
+        path segment's heading) and ``observing`` (taking images); they add up to the total time."""
+        m = self.snapshot.metrics
+        return {
+            "driving": m.driving_time_s,
+            "turning": m.turning_time_s,
+            "observing": m.observing_time_s,
+        }
 
     @property
     def trajectory(self) -> np.ndarray:
