@@ -230,6 +230,18 @@ class Params(BaseModel):
         le=1.0,
         description="With observation_closed_rooms_only, the share of a closed room's informative cells its generation covers; the map's generation covers th_c of all (extension beyond III-B).",
     )
+    room_door_width_m: float = Field(
+        1.2,
+        gt=0.0,
+        le=5.0,
+        description="With observation_closed_rooms_only, the widest opening that separates two rooms (the bundled worlds' doors are 1.0-1.2 m, their corridors about 2 m).",
+    )
+    room_min_core_area_m2: float = Field(
+        0.5,
+        ge=0.0,
+        le=100.0,
+        description="With observation_closed_rooms_only, room cores smaller than this are nooks between furniture, not rooms.",
+    )
     route_exploration_last: bool = Field(
         False,
         description="Order V = V_e ∪ V_o as an open path that must end at V_e (visit known viewpoints before leaving known space) instead of the paper's free end (III-B).",

@@ -77,12 +77,6 @@ MAX_ITERATIONS_PER_STEP = 200
 MAX_IDLE_STEPS = 50
 #: Generations beyond this on a complete map end the mission (a safety net; never reached in tests).
 MAX_TOPUP_GENERATIONS = 20
-#: Widest opening, metres, that separates two rooms for ``observation_closed_rooms_only`` (the doors
-#: of the bundled worlds are 1.0 and 1.2 m wide; their corridors about 2 m).
-ROOM_DOOR_WIDTH_M = 1.2
-#: Room cores smaller than this, m^2, are nooks between furniture, not rooms (a room of the bundled
-#: worlds has a core of several m^2).
-ROOM_MIN_CORE_AREA_M2 = 0.5
 
 
 @dataclass(frozen=True)
@@ -412,7 +406,7 @@ class MissionPlanner:
         if self._rooms_key != key or self._rooms_memory is not self.memory:
             p = self.params
             t0 = time.perf_counter()
-            labels, count = segment_rooms(grid, ROOM_DOOR_WIDTH_M, ROOM_MIN_CORE_AREA_M2)
+            labels, count = segment_rooms(grid, p.room_door_width_m, p.room_min_core_area_m2)
             frontier = np.zeros(self.spec.shape, dtype=bool)
             for cluster in cluster_frontiers(
                 frontier_cells(grid),
