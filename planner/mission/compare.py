@@ -73,23 +73,21 @@ class ComparisonTable:
         generator): how many seeds S1 took less total time (``faster``), travelled less
         (``shorter``), visited within one observation viewpoint of S2 (``viewpoints_within_one``),
         and all three at once (``all_three``), out of ``seeds``."""
-        faster = shorter = within = all_three = 0
-        for a, b in zip(self.runs["integrated"], self.runs["separate"], strict=True):
-            f = a["total_time_s"] < b["total_time_s"]
-            s = a["travelled_distance_m"] < b["travelled_distance_m"]
-            w = abs(a["observation_viewpoints_visited"] - b["observation_viewpoints_visited"]) <= 1
-            faster, shorter, within, all_three = (
-                faster + f,
-                shorter + s,
-                within + w,
-                all_three + (f and s and w),
-            )
+        pairs = list(zip(self.runs["integrated"], self.runs["separate"], strict=True))
+        faster = [a["total_time_s"] < b["total_time_s"] for a, b in pairs]
+        shorter = [a["travelled_distance_m"] < b["travelled_distance_m"] for a, b in pairs]
+        within = [
+            abs(a["observation_viewpoints_visited"] - b["observation_viewpoints_visited"]) <= 1
+            for a, b in pairs
+        ]
         return {
             "seeds": len(self.seeds),
-            "faster": faster,
-            "shorter": shorter,
-            "viewpoints_within_one": within,
-            "all_three": all_three,
+            "faster": sum(faster),
+            "shorter": sum(shorter),
+            "viewpoints_within_one": sum(within),
+            "all_three": sum(
+                f and s and w for f, s, w in zip(faster, shorter, within, strict=True)
+            ),
         }
 
     def to_dict(self) -> dict:

@@ -150,7 +150,7 @@ class MissionPlanner:
         self._credited_version = -1
         self._full_region_version = -1
         self._full_region: InformativeRegion | None = None
-        self._rooms_key: tuple[int, int] | None = None
+        self._rooms_version = -1
         self._closed_rooms: np.ndarray | None = None
         self._rooms_memory: FrontierMemory | None = None
         self._planned = np.zeros(spec.shape, dtype=bool)  # cells a rooms-only generation planned
@@ -402,8 +402,7 @@ class MissionPlanner:
         not keep a room open: the robot will not map them, so the room is as finished as it gets.
         """
         # The memory is immutable (each update is a new object), so identity says it changed.
-        key = (self._map_version, id(self.memory))
-        if self._rooms_key != key or self._rooms_memory is not self.memory:
+        if self._rooms_version != self._map_version or self._rooms_memory is not self.memory:
             p = self.params
             t0 = time.perf_counter()
             labels, count = segment_rooms(grid, p.room_door_width_m, p.room_min_core_area_m2)
@@ -421,7 +420,7 @@ class MissionPlanner:
             # the room and the corridor; planned alone it takes viewpoints of its own.
             hub = room_neighbours(labels, count).sum(axis=1) >= 2
             self._closed_rooms = closed_rooms(labels, count, frontier) & ~hub[labels]
-            self._rooms_key = key
+            self._rooms_version = self._map_version
             self._rooms_memory = self.memory
             self.compute_s["viewpoints"] += time.perf_counter() - t0
         assert self._closed_rooms is not None
